@@ -1,0 +1,7 @@
+"""Deployment and retrieval laws $L(t)$ (paper eqs. 12-16)."""
+
+from .base import AbstractDeploymentLaw as AbstractDeploymentLaw
+from .base import LengthHistory as LengthHistory
+from .combination import CombinationLaw as CombinationLaw
+from .exponential import ExponentialLaw as ExponentialLaw
+from .uniform import UniformLaw as UniformLaw

@@ -1,0 +1,1 @@
+"""Tether models. `modal` is the paper's model."""

@@ -1,0 +1,290 @@
+"""One entry point for a simulation, and the result it returns."""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .deployment import AbstractDeploymentLaw
+from .models.modal import AbstractGeneralisedForce, ModalModel
+from .orbit import KeplerOrbit
+from .state import TetherState
+from .system import TetherSystem
+
+DEFAULT_RTOL = 1e-8
+"""Default relative tolerance, chosen in `benchmarks/` (docs/benchmarks.md)."""
+DEFAULT_ATOL = 1e-8
+"""Default absolute tolerance on the scaled state (rad; 1e-3 strain; m)."""
+DEFAULT_MAX_STEPS = 400_000
+
+
+def default_solver() -> diffrax.AbstractSolver:
+    """Dopri8: chosen by measurement, see `docs/benchmarks.md`."""
+    return diffrax.Dopri8()
+
+
+class SimulationError(RuntimeError):
+    """The integration failed; the message says what happened and what to change."""
+
+
+class SimulationResult(eqx.Module):
+    """Saved series of a simulation, in SI units unless a name says otherwise.
+
+    **Fields:**
+
+    - `time`: $t$ (s), shape `(times,)`.
+    - `orbits`: $t / T_{orbit}$, with $T_{orbit} = 2\\pi/\\Omega$.
+    - `length`: unstretched deployed length $L$ (m).
+    - `coordinates`, `velocities`: $q$ and $\\dot q$, shape `(times, 3 + 2N)`, ordered
+      pitch, roll (rad), strain, $A_1..A_N$, $B_1..B_N$ (m) (docs/physics.md eq. P1).
+    - `tension_shuttle`, `tension_subsatellite`: axial tension at each end (N).
+    - `jacobi`: $h = \\dot q\\cdot\\partial\\mathcal L/\\partial\\dot q - \\mathcal L$ (J),
+      conserved at fixed length in a circular orbit.
+    - `num_steps`, `num_accepted_steps`, `num_rejected_steps`: solver statistics.
+    - `result`: the diffrax result code; `succeeded` tells whether it is a success.
+    """
+
+    time: Float[Array, " times"]
+    orbits: Float[Array, " times"]
+    length: Float[Array, " times"]
+    coordinates: Float[Array, "times coordinates"]
+    velocities: Float[Array, "times coordinates"]
+    tension_shuttle: Float[Array, " times"]
+    tension_subsatellite: Float[Array, " times"]
+    jacobi: Float[Array, " times"]
+    num_steps: Array
+    num_accepted_steps: Array
+    num_rejected_steps: Array
+    result: diffrax.RESULTS
+    num_modes: int = eqx.field(static=True)
+
+    @property
+    def pitch(self) -> Float[Array, " times"]:
+        """Pitch, deviation from the local vertical (rad)."""
+        return self.coordinates[..., 0]
+
+    @property
+    def roll(self) -> Float[Array, " times"]:
+        """Roll, deviation from the orbital plane (rad)."""
+        return self.coordinates[..., 1]
+
+    @property
+    def pitch_deg(self) -> Float[Array, " times"]:
+        return jnp.rad2deg(self.pitch)
+
+    @property
+    def roll_deg(self) -> Float[Array, " times"]:
+        return jnp.rad2deg(self.roll)
+
+    @property
+    def strain(self) -> Float[Array, " times"]:
+        """Uniform axial strain $\\epsilon$ (dimensionless)."""
+        return self.coordinates[..., 2]
+
+    @property
+    def out_of_plane(self) -> Float[Array, "times modes"]:
+        """$A_n$ (m), shape `(times, N)`."""
+        return self.coordinates[..., 3 : 3 + self.num_modes]
+
+    @property
+    def in_plane(self) -> Float[Array, "times modes"]:
+        """$B_n$ (m), shape `(times, N)`."""
+        return self.coordinates[..., 3 + self.num_modes :]
+
+    @property
+    def succeeded(self) -> Array:
+        return self.result == diffrax.RESULTS.successful
+
+
+def _vector_field(t, y, model: ModalModel):
+    return model.vector_field(t, y)
+
+
+def solve(
+    model: ModalModel,
+    initial_state: TetherState,
+    duration: float | Array,
+    *,
+    num_saves: int = 1000,
+    solver: diffrax.AbstractSolver | None = None,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+) -> SimulationResult:
+    """Integrate `model` from `initial_state` over `duration` (s): pure and jittable.
+
+    Unlike `simulate` it raises nothing on solver failure: check `result.succeeded`.
+    Works under `jax.jit`, `jax.vmap` (over models and states) and differentiation
+    (pass `adjoint=diffrax.ForwardMode()` for forward-mode derivatives).
+    """
+    solver = default_solver() if solver is None else solver
+    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
+    strain = initial_state.strain
+    if strain is None:
+        strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
+    q0 = initial_state.coordinates(strain)
+    qdot0 = initial_state.velocities()
+    y0 = model.pack(q0, qdot0)
+    duration = jnp.asarray(duration, dtype=float)
+    save_times = jnp.linspace(0.0, duration, num_saves)
+    controller = diffrax.ClipStepSizeController(
+        diffrax.PIDController(rtol=rtol, atol=atol),
+        jump_ts=model.law.switch_times,
+    )
+    solution = diffrax.diffeqsolve(
+        diffrax.ODETerm(_vector_field),
+        solver,
+        t0=0.0,
+        t1=duration,
+        dt0=None,
+        y0=y0,
+        args=model,
+        saveat=diffrax.SaveAt(ts=save_times),
+        stepsize_controller=controller,
+        max_steps=max_steps,
+        adjoint=adjoint,
+        throw=False,
+    )
+    return _result(model, solution)
+
+
+def _result(model: ModalModel, solution) -> SimulationResult:
+    def outputs(t, y):
+        q, qdot = model.unpack(y)
+        tension_a, tension_b = model.end_tensions(t, q)
+        return q, qdot, tension_a, tension_b, model.jacobi_integral(t, q, qdot)
+
+    times = solution.ts
+    q, qdot, tension_a, tension_b, jacobi = jax.vmap(outputs)(times, solution.ys)
+    return SimulationResult(
+        time=times,
+        orbits=times / model.orbit.period,
+        length=jax.vmap(lambda t: model.law(t).length)(times),
+        coordinates=q,
+        velocities=qdot,
+        tension_shuttle=tension_a,
+        tension_subsatellite=tension_b,
+        jacobi=jacobi,
+        num_steps=solution.stats["num_steps"],
+        num_accepted_steps=solution.stats["num_accepted_steps"],
+        num_rejected_steps=solution.stats["num_rejected_steps"],
+        result=solution.result,
+        num_modes=model.system.num_modes,
+    )
+
+
+_solve_jit = eqx.filter_jit(solve)
+
+
+def simulate(
+    system: TetherSystem,
+    orbit: KeplerOrbit,
+    law: AbstractDeploymentLaw,
+    initial_state: TetherState | None = None,
+    *,
+    duration: float | None = None,
+    orbits: float | None = None,
+    num_saves: int = 1000,
+    forces: tuple[AbstractGeneralisedForce, ...] = (),
+    solver: diffrax.AbstractSolver | None = None,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    max_steps: int = DEFAULT_MAX_STEPS,
+) -> SimulationResult:
+    """Simulate the modal model and check the outcome.
+
+    **Arguments:**
+
+    - `system`, `orbit`, `law`: the `TetherSystem`, `KeplerOrbit` and deployment law.
+    - `initial_state`: a `TetherState`; default: along the local vertical, at rest
+      relative to the orbital frame, with the quasi-static stretch (the tether moves
+      out at the reel speed $\\dot L(0)$, which the kinematics carry).
+    - `duration` (s) or `orbits` (in orbital periods): exactly one of them.
+    - `num_saves`: number of equally spaced save times, ends included.
+    - `forces`: external generalised forces (e.g. drag).
+    - `solver`, `rtol`, `atol`, `max_steps`: integrator options (diffrax); tolerances
+      apply to the scaled state of `ModalModel`.
+
+    **Returns:** a `SimulationResult`.
+
+    **Raises:** `ValueError` for bad arguments, `SimulationError` if the solver fails
+    (for example it reaches `max_steps`) or the state becomes non-finite.
+    """
+    if (duration is None) == (orbits is None):
+        raise ValueError("give exactly one of duration (s) or orbits (periods).")
+    if orbits is not None:
+        if not np.isfinite(orbits) or orbits <= 0:
+            raise ValueError(f"orbits = {orbits}; give a positive number of orbits.")
+        duration = float(orbits) * float(orbit.period)
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration = {duration} s; give a positive duration.")
+    if num_saves < 2:
+        raise ValueError(f"num_saves = {num_saves}; save at least 2 points.")
+    if initial_state is None:
+        initial_state = TetherState(system.num_modes)
+    if initial_state.num_modes != system.num_modes:
+        raise ValueError(
+            f"initial_state has {initial_state.num_modes} modes per plane but the "
+            f"system has num_modes = {system.num_modes}."
+        )
+    _check_law_over(law, system, duration)
+    model = ModalModel(system, orbit, law, tuple(forces))
+    result = _solve_jit(
+        model,
+        initial_state,
+        duration,
+        num_saves=num_saves,
+        solver=solver,
+        rtol=rtol,
+        atol=atol,
+        max_steps=max_steps,
+    )
+    _raise_on_failure(result, orbit, duration, max_steps)
+    return result
+
+
+def _check_law_over(law, system, duration) -> None:
+    times = np.linspace(0.0, duration, 2001)
+    lengths = np.asarray(jax.vmap(lambda t: law(t).length)(jnp.asarray(times)))
+    if not np.all(np.isfinite(lengths)) or np.min(lengths) <= 0:
+        raise ValueError(
+            "the deployment law reaches zero or non-finite length within the duration; "
+            "shorten the duration or change the law."
+        )
+    stored = float(system.shuttle_mass) - float(system.line_density) * float(np.max(lengths))
+    if stored <= 0:
+        raise ValueError(
+            f"shuttle_mass = {float(system.shuttle_mass)} kg is less than the deployed "
+            "tether's mass; shuttle_mass includes the whole tether, so raise it."
+        )
+
+
+def _raise_on_failure(result: SimulationResult, orbit, duration, max_steps) -> None:
+    finite = np.all(np.isfinite(np.asarray(result.coordinates)), axis=-1) & np.all(
+        np.isfinite(np.asarray(result.velocities)), axis=-1
+    )
+    period = float(orbit.period)
+    if not bool(result.succeeded):
+        reached = float(np.asarray(result.time)[finite][-1]) if finite.any() else 0.0
+        message = diffrax.RESULTS[result.result]
+        if result.result == diffrax.RESULTS.max_steps_reached:
+            raise SimulationError(
+                f"the solver used max_steps = {max_steps} steps and reached only "
+                f"t = {reached:.1f} s ({reached / period:.3f} orbits) of "
+                f"{duration:.1f} s. Raise max_steps, loosen rtol/atol, or shorten "
+                "the duration."
+            )
+        raise SimulationError(
+            f"the solver failed ({message}) after t = {reached:.1f} s "
+            f"({reached / period:.3f} orbits). Check the initial state and parameters, "
+            "or tighten rtol/atol."
+        )
+    if not finite.all():
+        first = float(np.asarray(result.time)[~finite][0])
+        raise SimulationError(
+            f"the state became non-finite at t = {first:.1f} s "
+            f"({first / period:.3f} orbits); check the inputs for NaN or extreme values."
+        )

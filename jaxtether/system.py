@@ -1,0 +1,120 @@
+"""End bodies and tether: the fixed physical description of the system."""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from . import _validation
+
+# Kevlar 49 density (kg/m^3), DuPont Kevlar technical guide, used to turn the paper's
+# line density into a tether diameter.
+_KEVLAR_DENSITY = 1440.0
+
+
+class TetherSystem(eqx.Module):
+    """Shuttle (body A), subsatellite (body B) and the tether between them.
+
+    The tether leaves a reel at the Shuttle's attachment point. `shuttle_mass` is the
+    Shuttle with its reel and the whole tether, stowed or deployed, so that the total
+    mass $m$ = `shuttle_mass` + `subsatellite_mass` stays constant while the tether
+    pays out; the mass at the attachment point at time $t$ is
+    `shuttle_mass` $- \\rho_c L(t)$ (`docs/physics.md`, eq. P3). The centre of mass S of
+    the whole system follows the Keplerian orbit (paper eq. 1a).
+
+    **Fields:**
+
+    - `shuttle_mass`: $m_a$ (kg), finite.
+    - `subsatellite_mass`: $m_b$ (kg).
+    - `line_density`: $\\rho_c$, mass per unstretched length (kg/m).
+    - `axial_stiffness`: $EA$ (N); the paper's stiffness $5 \\times 10^4 / L$ N/m is
+      $EA = 5 \\times 10^4$ N.
+    - `tether_diameter`: $d_c$ (m), for drag.
+    - `subsatellite_drag_area`: $A_b$ (m^2), frontal area, for drag.
+    - `num_modes`: $N$, sine modes per transverse plane (static: it fixes shapes).
+    - `tension_only`: if true the tether goes slack instead of pushing (static).
+    - `quadrature_points`: Gauss-Legendre nodes along the tether (static); `None`
+      picks $\\max(24, 6N + 8)$, which integrates the modal products to round-off
+      (checked in `tests/test_modal_model.py`).
+    """
+
+    shuttle_mass: Float[Array, ""]
+    subsatellite_mass: Float[Array, ""]
+    line_density: Float[Array, ""]
+    axial_stiffness: Float[Array, ""]
+    tether_diameter: Float[Array, ""]
+    subsatellite_drag_area: Float[Array, ""]
+    num_modes: int = eqx.field(static=True)
+    tension_only: bool = eqx.field(static=True)
+    quadrature_points: int = eqx.field(static=True)
+
+    def __init__(
+        self,
+        shuttle_mass: ArrayLike,
+        subsatellite_mass: ArrayLike,
+        line_density: ArrayLike,
+        axial_stiffness: ArrayLike,
+        tether_diameter: ArrayLike = 1e-3,
+        subsatellite_drag_area: ArrayLike = 0.785,
+        num_modes: int = 4,
+        tension_only: bool = False,
+        quadrature_points: int | None = None,
+    ):
+        self.shuttle_mass = jnp.asarray(shuttle_mass, dtype=float)
+        self.subsatellite_mass = jnp.asarray(subsatellite_mass, dtype=float)
+        self.line_density = jnp.asarray(line_density, dtype=float)
+        self.axial_stiffness = jnp.asarray(axial_stiffness, dtype=float)
+        self.tether_diameter = jnp.asarray(tether_diameter, dtype=float)
+        self.subsatellite_drag_area = jnp.asarray(subsatellite_drag_area, dtype=float)
+        if not isinstance(num_modes, (int, np.integer)) or num_modes < 0:
+            raise ValueError(f"num_modes = {num_modes!r}; give a whole number of modes >= 0.")
+        self.num_modes = int(num_modes)
+        self.tension_only = bool(tension_only)
+        if quadrature_points is None:
+            quadrature_points = max(24, 6 * self.num_modes + 8)
+        if quadrature_points < 2:
+            raise ValueError(f"quadrature_points = {quadrature_points}; use at least 2.")
+        self.quadrature_points = int(quadrature_points)
+
+    def __check_init__(self):
+        _validation.require_positive("shuttle_mass", self.shuttle_mass, "kg")
+        _validation.require_positive("subsatellite_mass", self.subsatellite_mass, "kg")
+        _validation.require_positive("line_density", self.line_density, "kg/m")
+        _validation.require_positive("axial_stiffness", self.axial_stiffness, "N")
+        _validation.require_positive("tether_diameter", self.tether_diameter, "m")
+        _validation.require_nonnegative(
+            "subsatellite_drag_area", self.subsatellite_drag_area, "m^2"
+        )
+
+    @property
+    def total_mass(self) -> Float[Array, ""]:
+        """$m = m_a + m_b$ (kg), constant during deployment."""
+        return self.shuttle_mass + self.subsatellite_mass
+
+    @property
+    def num_coordinates(self) -> int:
+        """Generalised coordinates: pitch, roll, strain, $N$ out-of-plane, $N$ in-plane."""
+        return 3 + 2 * self.num_modes
+
+    @classmethod
+    def shuttle_subsatellite(cls, num_modes: int = 4, **overrides) -> "TetherSystem":
+        """The paper's Shuttle/subsatellite case (results section).
+
+        $m_a = 2 \\times 10^5$ kg, $m_b = 150$ kg, $\\rho_c = 1.5$ kg/km,
+        $EA = 5 \\times 10^4$ N. The paper gives no diameter or frontal area: the
+        diameter is that of a solid Kevlar 49 line of the same line density
+        (1.15 mm) and the subsatellite a 1 m sphere (0.785 m^2). `docs/physics.md`
+        lists the sources.
+        """
+        line_density = 1.5e-3
+        parameters = dict(
+            shuttle_mass=2.0e5,
+            subsatellite_mass=150.0,
+            line_density=line_density,
+            axial_stiffness=5.0e4,
+            tether_diameter=float(np.sqrt(4.0 * line_density / (np.pi * _KEVLAR_DENSITY))),
+            subsatellite_drag_area=float(np.pi * 0.5**2),
+            num_modes=num_modes,
+        )
+        parameters.update(overrides)
+        return cls(**parameters)
