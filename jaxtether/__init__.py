@@ -14,6 +14,7 @@ from . import constants as constants  # noqa: E402
 from .deployment import AbstractDeploymentLaw as AbstractDeploymentLaw  # noqa: E402
 from .deployment import CombinationLaw as CombinationLaw  # noqa: E402
 from .deployment import ExponentialLaw as ExponentialLaw  # noqa: E402
+from .deployment import FixedLength as FixedLength  # noqa: E402
 from .deployment import LengthHistory as LengthHistory  # noqa: E402
 from .deployment import UniformLaw as UniformLaw  # noqa: E402
 from .models.modal import AbstractGeneralisedForce as AbstractGeneralisedForce  # noqa: E402

@@ -117,22 +117,40 @@ def solve(
     """Integrate `model` from `initial_state` over `duration` (s): pure and jittable.
 
     Unlike `simulate` it raises nothing on solver failure: check `result.succeeded`.
-    Works under `jax.jit`, `jax.vmap` (over models and states) and differentiation
-    (pass `adjoint=diffrax.ForwardMode()` for forward-mode derivatives).
+    Compiled with `equinox.filter_jit`; `num_saves`, `solver`, `max_steps` and
+    `adjoint` fix the compiled shape, while `duration`, `rtol` and `atol` are traced,
+    so changing them reuses the compilation. Works under `jax.jit`, `jax.vmap` (over
+    models and states) and differentiation (pass `adjoint=diffrax.ForwardMode()` for
+    forward-mode derivatives).
     """
-    solver = default_solver() if solver is None else solver
-    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
+    return _solve(
+        model,
+        initial_state,
+        jnp.asarray(duration, dtype=float),
+        jnp.asarray(rtol, dtype=float),
+        jnp.asarray(atol, dtype=float),
+        num_saves=num_saves,
+        solver=default_solver() if solver is None else solver,
+        max_steps=max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+    )
+
+
+@eqx.filter_jit
+def _solve(model, initial_state, duration, rtol, atol, *, num_saves, solver, max_steps, adjoint):
     strain = initial_state.strain
     if strain is None:
         strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
     q0 = initial_state.coordinates(strain)
     qdot0 = initial_state.velocities()
     y0 = model.pack(q0, qdot0)
-    duration = jnp.asarray(duration, dtype=float)
     save_times = jnp.linspace(0.0, duration, num_saves)
+    switch_times = model.law.switch_times
+    # Step onto the law's switches, where L_dot or L_ddot jumps (a shape is static,
+    # so a law without switches simply has none).
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol),
-        jump_ts=model.law.switch_times,
+        jump_ts=switch_times if switch_times.shape[0] > 0 else None,
     )
     solution = diffrax.diffeqsolve(
         diffrax.ODETerm(_vector_field),
@@ -174,9 +192,6 @@ def _result(model: ModalModel, solution) -> SimulationResult:
         result=solution.result,
         num_modes=model.system.num_modes,
     )
-
-
-_solve_jit = eqx.filter_jit(solve)
 
 
 def simulate(
@@ -230,9 +245,26 @@ def simulate(
             f"initial_state has {initial_state.num_modes} modes per plane but the "
             f"system has num_modes = {system.num_modes}."
         )
+    for name in (
+        "pitch",
+        "roll",
+        "strain",
+        "out_of_plane",
+        "in_plane",
+        "pitch_rate",
+        "roll_rate",
+        "strain_rate",
+        "out_of_plane_rate",
+        "in_plane_rate",
+    ):
+        value = getattr(initial_state, name)
+        if value is not None and not np.all(np.isfinite(np.asarray(value))):
+            raise ValueError(
+                f"initial_state.{name} = {np.asarray(value)} is not finite; give finite numbers."
+            )
     _check_law_over(law, system, duration)
     model = ModalModel(system, orbit, law, tuple(forces))
-    result = _solve_jit(
+    result = solve(
         model,
         initial_state,
         duration,

@@ -4,4 +4,5 @@ from .base import AbstractDeploymentLaw as AbstractDeploymentLaw
 from .base import LengthHistory as LengthHistory
 from .combination import CombinationLaw as CombinationLaw
 from .exponential import ExponentialLaw as ExponentialLaw
+from .fixed import FixedLength as FixedLength
 from .uniform import UniformLaw as UniformLaw

@@ -1,0 +1,338 @@
+"""Air density over an oblate Earth (paper eq. 6b), behind one abstract interface.
+
+Density is a differentiable function of position and time. Positions are Earth-centred
+inertial (ECI) Cartesian components in metres, with the third axis along the Earth's
+spin axis: the frame of `docs/drag.md`, eq. (D1). The models here are functions of the
+geodetic altitude only, so the air's co-rotation with the Earth (rate $\\sigma$) moves
+no density contour and enters only the relative wind (`jaxtether.models.modal.drag`).
+Time is part of the interface for models that need it (none here do).
+
+Altitude is measured above the WGS-84 ellipsoid (`jaxtether.constants`), by the
+iteration of `geodetic_altitude` (docs/drag.md, eq. D2), exact to well below a metre.
+"""
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from . import _validation
+from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING
+
+# Fixed-point iterations for the geodetic latitude (eq. D2). Each one shrinks the
+# latitude error by about e^2 h / (N + h) ~ 7e-3; five take a 1 rad start error below
+# 1e-10 rad (< 1 mm), and from the geocentric start the error is ~ f = 3e-3 rad.
+_GEODETIC_ITERATIONS = 5
+
+
+def geodetic_altitude(
+    position: Float[Array, "... 3"],
+    equatorial_radius: ArrayLike = EARTH_EQUATORIAL_RADIUS,
+    flattening: ArrayLike = EARTH_FLATTENING,
+) -> Float[Array, "..."]:
+    """Height above the reference ellipsoid along its normal (m), eq. (D2).
+
+    **Arguments:**
+
+    - `position`: Earth-centred Cartesian components (m), the third along the spin axis;
+      the frame may be inertial or Earth-fixed, since the ellipsoid is axisymmetric.
+    - `equatorial_radius`: $a$ (m); `flattening`: $f$. Default WGS-84.
+
+    **Returns:** the geodetic altitude $h$ (m); negative inside the ellipsoid.
+
+    With $p = \\sqrt{x^2 + y^2}$, $e^2 = f(2 - f)$ and
+    $N(\\phi) = a / \\sqrt{1 - e^2 \\sin^2\\phi}$ the latitude is iterated as
+    $\\phi \\leftarrow \\operatorname{atan2}(z, p\\,[1 - e^2 N / (N + h)])$ and the
+    height is then $h = p\\cos\\phi + z\\sin\\phi - a\\sqrt{1 - e^2\\sin^2\\phi}$, a form
+    that stays regular over the poles. Differentiable; the iteration count is fixed.
+    """
+    position = jnp.asarray(position, dtype=float)
+    a = jnp.asarray(equatorial_radius, dtype=float)
+    f = jnp.asarray(flattening, dtype=float)
+    e2 = f * (2.0 - f)
+    x, y, z = position[..., 0], position[..., 1], position[..., 2]
+    # A 1e-30 m^2 floor keeps the gradient of p finite on the spin axis (p = 0).
+    p = jnp.sqrt(x**2 + y**2 + 1e-30)
+
+    def height(latitude):
+        s = jnp.sin(latitude)
+        return p * jnp.cos(latitude) + z * s - a * jnp.sqrt(1.0 - e2 * s**2)
+
+    def step(_, latitude):
+        s = jnp.sin(latitude)
+        normal_radius = a / jnp.sqrt(1.0 - e2 * s**2)
+        h = height(latitude)
+        return jnp.arctan2(z, p * (1.0 - e2 * normal_radius / (normal_radius + h)))
+
+    latitude = jnp.arctan2(z, p * (1.0 - e2))
+    latitude = jax.lax.fori_loop(0, _GEODETIC_ITERATIONS, step, latitude)
+    return height(latitude)
+
+
+def _checked_altitude(altitude):
+    """`altitude` as a float array, with NaN or below-surface values raising."""
+    altitude = jnp.asarray(altitude, dtype=float)
+    concrete = _validation.concrete(altitude)
+    if concrete is not None:
+        if np.any(np.isnan(concrete)):
+            raise ValueError(f"altitude = {concrete} m is NaN; give a finite altitude.")
+        if np.any(concrete < 0):
+            raise ValueError(
+                f"altitude = {concrete} m is below the ellipsoid surface; the atmosphere "
+                "models start at 0 m, so the point is inside the Earth."
+            )
+        return altitude
+    altitude = eqx.error_if(
+        altitude, jnp.isnan(altitude), "atmosphere: altitude is NaN; check the state."
+    )
+    return eqx.error_if(
+        altitude,
+        altitude < 0,
+        "atmosphere: a point lies below the ellipsoid surface (altitude < 0 m); the "
+        "tether or a body has reached the Earth.",
+    )
+
+
+class AbstractAtmosphere(eqx.Module):
+    """Air density $\\rho$ (kg/m^3) as a function of position and time.
+
+    Concrete models implement `density_at_altitude`; `density` turns an Earth-centred
+    position into the geodetic altitude first (eq. D2).
+    """
+
+    @abc.abstractmethod
+    def density_at_altitude(
+        self, altitude: Float[Array, "..."], t: ArrayLike = 0.0
+    ) -> Float[Array, "..."]:
+        """$\\rho$ (kg/m^3) at geodetic `altitude` (m) and time `t` (s).
+
+        Raises for NaN or negative altitude (a `ValueError` for concrete input, an
+        Equinox runtime error inside `jax.jit`).
+        """
+
+    def density(self, position: Float[Array, "... 3"], t: ArrayLike = 0.0) -> Float[Array, "..."]:
+        """$\\rho$ (kg/m^3) at Earth-centred `position` (m, third axis the spin axis)."""
+        return self.density_at_altitude(geodetic_altitude(position), t)
+
+
+class ExponentialAtmosphere(AbstractAtmosphere):
+    """The paper's model, eq. (6b): $\\rho = \\rho_0 \\exp[-(h - h_r) / h_0]$.
+
+    With `reference_altitude` $h_r = 0$ this is the paper's $\\rho_0 e^{-h/h_0}$;
+    choosing $h_r$ near the tether keeps $\\rho_0$ a readable number.
+
+    **Fields:**
+
+    - `reference_density`: $\\rho_0$ (kg/m^3) at $h_r$, $\\ge 0$ (0 switches drag off).
+    - `scale_height`: $h_0$ (m), $> 0$.
+    - `reference_altitude`: $h_r$ (m).
+    """
+
+    reference_density: Float[Array, ""]
+    scale_height: Float[Array, ""]
+    reference_altitude: Float[Array, ""]
+
+    def __init__(
+        self,
+        reference_density: ArrayLike,
+        scale_height: ArrayLike,
+        reference_altitude: ArrayLike = 0.0,
+    ):
+        self.reference_density = jnp.asarray(reference_density, dtype=float)
+        self.scale_height = jnp.asarray(scale_height, dtype=float)
+        self.reference_altitude = jnp.asarray(reference_altitude, dtype=float)
+
+    def __check_init__(self):
+        _validation.require_nonnegative("reference_density", self.reference_density, "kg/m^3")
+        _validation.require_positive("scale_height", self.scale_height, "m")
+        _validation.require_finite("reference_altitude", self.reference_altitude)
+
+    def density_at_altitude(self, altitude, t=0.0):
+        altitude = _checked_altitude(altitude)
+        return self.reference_density * jnp.exp(
+            -(altitude - self.reference_altitude) / self.scale_height
+        )
+
+
+# Vallado, "Fundamentals of Astrodynamics and Applications", 4th ed. (Microcosm, 2013),
+# Table 8-4, "Exponential atmospheric model": US Standard Atmosphere 1976 for 0-25 km,
+# CIRA-72 above. Columns: base altitude (km), nominal density (kg/m^3), scale height
+# (km). The last row applies above 1000 km.
+VALLADO_TABLE = np.array(
+    [
+        [0.0, 1.225, 7.249],
+        [25.0, 3.899e-2, 6.349],
+        [30.0, 1.774e-2, 6.682],
+        [40.0, 3.972e-3, 7.554],
+        [50.0, 1.057e-3, 8.382],
+        [60.0, 3.206e-4, 7.714],
+        [70.0, 8.770e-5, 6.549],
+        [80.0, 1.905e-5, 5.799],
+        [90.0, 3.396e-6, 5.382],
+        [100.0, 5.297e-7, 5.877],
+        [110.0, 9.661e-8, 7.263],
+        [120.0, 2.438e-8, 9.473],
+        [130.0, 8.484e-9, 12.636],
+        [140.0, 3.845e-9, 16.149],
+        [150.0, 2.070e-9, 22.523],
+        [180.0, 5.464e-10, 29.740],
+        [200.0, 2.789e-10, 37.105],
+        [250.0, 7.248e-11, 45.546],
+        [300.0, 2.418e-11, 53.628],
+        [350.0, 9.518e-12, 53.298],
+        [400.0, 3.725e-12, 58.515],
+        [450.0, 1.585e-12, 60.828],
+        [500.0, 6.967e-13, 63.822],
+        [600.0, 1.454e-13, 71.835],
+        [700.0, 3.614e-14, 88.667],
+        [800.0, 1.170e-14, 124.64],
+        [900.0, 5.245e-15, 181.05],
+        [1000.0, 3.019e-15, 268.00],
+    ]
+)
+"""Vallado (2013) Table 8-4: base altitude (km), density (kg/m^3), scale height (km)."""
+
+
+class PiecewiseExponentialAtmosphere(AbstractAtmosphere):
+    """Density exponential in altitude within each band, continuous at band edges.
+
+    $\\ln\\rho$ is linear between consecutive base altitudes $h_k$ and passes through the
+    tabulated densities $\\rho_k$ there, so each band's scale height is
+    $H_k = (h_{k+1} - h_k) / \\ln(\\rho_k / \\rho_{k+1})$ (eq. D3). The published
+    table's own scale heights leave jumps of up to a few per cent at the edges; these
+    derived ones differ from them by less than 10 % (checked in
+    `tests/test_atmosphere.py`) and make $\\rho(h)$ continuous. Above the last base
+    altitude the last row's tabulated scale height continues the profile.
+
+    **Fields:**
+
+    - `base_altitudes`: $h_k$ (m), increasing, the first 0.
+    - `base_densities`: $\\rho_k$ (kg/m^3), $> 0$.
+    - `top_scale_height`: scale height above the last base altitude (m).
+
+    `PiecewiseExponentialAtmosphere.standard()` builds Vallado's Table 8-4
+    (`VALLADO_TABLE`).
+    """
+
+    base_altitudes: Float[Array, " bands"]
+    base_densities: Float[Array, " bands"]
+    top_scale_height: Float[Array, ""]
+
+    def __init__(
+        self,
+        base_altitudes: ArrayLike,
+        base_densities: ArrayLike,
+        top_scale_height: ArrayLike,
+    ):
+        self.base_altitudes = jnp.asarray(base_altitudes, dtype=float)
+        self.base_densities = jnp.asarray(base_densities, dtype=float)
+        self.top_scale_height = jnp.asarray(top_scale_height, dtype=float)
+
+    def __check_init__(self):
+        _validation.require_positive("base_densities", self.base_densities, "kg/m^3")
+        _validation.require_positive("top_scale_height", self.top_scale_height, "m")
+        _validation.require_finite("base_altitudes", self.base_altitudes)
+        altitudes = _validation.concrete(self.base_altitudes)
+        if altitudes is None:
+            return
+        if altitudes.ndim != 1 or altitudes.shape != np.shape(self.base_densities):
+            raise ValueError(
+                f"base_altitudes has shape {altitudes.shape} and base_densities "
+                f"{np.shape(self.base_densities)}; give one density per base altitude."
+            )
+        if altitudes.size < 1 or altitudes[0] != 0 or np.any(np.diff(altitudes) <= 0):
+            raise ValueError(
+                f"base_altitudes = {altitudes} m; they must start at 0 m and increase."
+            )
+
+    @classmethod
+    def standard(cls) -> "PiecewiseExponentialAtmosphere":
+        """Vallado (2013) Table 8-4 (US Standard Atmosphere 1976 / CIRA-72), 0-1000 km."""
+        return cls(
+            base_altitudes=VALLADO_TABLE[:, 0] * 1e3,
+            base_densities=VALLADO_TABLE[:, 1],
+            top_scale_height=VALLADO_TABLE[-1, 2] * 1e3,
+        )
+
+    @property
+    def scale_heights(self) -> Float[Array, " bands"]:
+        """$H_k$ (m) of each band, eq. (D3); the last is `top_scale_height`."""
+        log_density = jnp.log(self.base_densities)
+        inner = jnp.diff(self.base_altitudes) / -jnp.diff(log_density)
+        return jnp.concatenate([inner, self.top_scale_height[None]])
+
+    def density_at_altitude(self, altitude, t=0.0):
+        altitude = _checked_altitude(altitude)
+        band = jnp.clip(
+            jnp.searchsorted(self.base_altitudes, altitude, side="right") - 1,
+            0,
+            self.base_altitudes.shape[0] - 1,
+        )
+        log_density = (
+            jnp.log(self.base_densities[band])
+            - (altitude - self.base_altitudes[band]) / self.scale_heights[band]
+        )
+        return jnp.exp(log_density)
+
+
+class ScaledAtmosphere(AbstractAtmosphere):
+    """Another model's density times a factor: solar-activity uncertainty.
+
+    The factor is an array field, so a batch of factors can be drawn for a Monte Carlo
+    run and the simulation mapped over them with `jax.vmap`.
+
+    **Fields:** `atmosphere` (an `AbstractAtmosphere`), `scale` ($\\ge 0$,
+    dimensionless).
+    """
+
+    atmosphere: AbstractAtmosphere
+    scale: Float[Array, ""]
+
+    def __init__(self, atmosphere: AbstractAtmosphere, scale: ArrayLike):
+        self.atmosphere = atmosphere
+        self.scale = jnp.asarray(scale, dtype=float)
+
+    def __check_init__(self):
+        _validation.require_nonnegative("scale", self.scale)
+
+    def density_at_altitude(self, altitude, t=0.0):
+        return self.scale * self.atmosphere.density_at_altitude(altitude, t)
+
+
+def fit_exponential(
+    atmosphere: AbstractAtmosphere,
+    lower_altitude: ArrayLike,
+    upper_altitude: ArrayLike,
+    reference_altitude: ArrayLike | None = None,
+    num_samples: int = 201,
+) -> ExponentialAtmosphere:
+    """Least-squares fit of eq. (6b) to `atmosphere` over an altitude range, eq. (D4).
+
+    The paper chooses $h_0$ "to match the lower portion of the tether" (after eq. 6b):
+    this fits $\\ln\\rho$ by a straight line in $h$ at `num_samples` equally spaced
+    altitudes in [`lower_altitude`, `upper_altitude`] (m).
+
+    **Returns:** an `ExponentialAtmosphere` with $h_r$ = `reference_altitude`
+    (default `lower_altitude`). Differentiable in the model's parameters.
+    """
+    lower = jnp.asarray(lower_altitude, dtype=float)
+    upper = jnp.asarray(upper_altitude, dtype=float)
+    reference = lower if reference_altitude is None else jnp.asarray(reference_altitude, float)
+    altitudes = jnp.linspace(lower, upper, num_samples)
+    log_density = jnp.log(atmosphere.density_at_altitude(altitudes))
+    offsets = altitudes - reference
+    # Normal equations of the two-parameter line, centred for conditioning.
+    mean_offset = jnp.mean(offsets)
+    mean_log = jnp.mean(log_density)
+    slope = jnp.sum((offsets - mean_offset) * (log_density - mean_log)) / jnp.sum(
+        (offsets - mean_offset) ** 2
+    )
+    intercept = mean_log - slope * mean_offset
+    return ExponentialAtmosphere(
+        reference_density=jnp.exp(intercept),
+        scale_height=-1.0 / slope,
+        reference_altitude=reference,
+    )

@@ -1,0 +1,375 @@
+"""Aerodynamic drag in a rotating atmosphere over an oblate Earth (paper eqs. 6-9).
+
+Every vector here is resolved in the orbital frame at the centre of mass S,
+$(x_0, y_0, z_0)$ = (orbit normal, local vertical, along-track), which does not depend on
+the coordinates $q$: virtual displacements $\\partial R / \\partial q$ are taken in it,
+never in the tether basis, which turns with the pitch and roll. The derivation, with the
+equation labels (D..) cited below, is `docs/drag.md`.
+"""
+
+from typing import Literal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from ... import _validation
+from ...atmosphere import AbstractAtmosphere
+from ...constants import EARTH_ROTATION_RATE
+from ...orbit import OrbitState
+from .forces import AbstractGeneralisedForce, ForceContext
+from .lagrangian import Prescribed, kinematics, split_coordinates
+from .quadrature import modal_quadrature
+
+FREE_MOLECULAR_DRAG_COEFFICIENT = 2.2
+"""$C_d$ for the tether and a compact body in free-molecular flow (docs/drag.md, table).
+
+Cook (1965), "Satellite drag coefficients", Planet. Space Sci. 13, 929-946; the value
+Vallado (2013, section 8.6.2) recommends. Above ~100 km the mean free path (US Standard
+Atmosphere 1976) exceeds the 1 mm tether diameter by orders of magnitude.
+"""
+
+
+def sphere_drag_area(diameter: ArrayLike) -> Float[Array, ""]:
+    """Frontal area $\\pi D^2 / 4$ (m^2) of a sphere of `diameter` $D$ (m)."""
+    return 0.25 * jnp.pi * jnp.asarray(diameter, dtype=float) ** 2
+
+
+def tether_basis(pitch, roll) -> Float[Array, "3 3"]:
+    """Rows $i_c, j_c, k_c$ in orbital-frame components (docs/physics.md, eq. P2).
+
+    $j_c = \\sin\\gamma\\,x_0 - \\cos\\gamma\\cos\\alpha\\,y_0 - \\cos\\gamma\\sin\\alpha\\,z_0$,
+    $k_c = \\sin\\alpha\\,y_0 - \\cos\\alpha\\,z_0$,
+    $i_c = \\cos\\gamma\\,x_0 + \\sin\\gamma\\cos\\alpha\\,y_0 + \\sin\\gamma\\sin\\alpha\\,z_0$.
+    A row vector of tether-basis components `v` has orbital components `v @ basis`.
+    """
+    sin_pitch, cos_pitch = jnp.sin(pitch), jnp.cos(pitch)
+    sin_roll, cos_roll = jnp.sin(roll), jnp.cos(roll)
+    zero = jnp.zeros_like(pitch)
+    return jnp.stack(
+        [
+            jnp.stack([cos_roll, sin_roll * cos_pitch, sin_roll * sin_pitch]),
+            jnp.stack([sin_roll, -cos_roll * cos_pitch, -cos_roll * sin_pitch]),
+            jnp.stack([zero, sin_pitch, -cos_pitch]),
+        ]
+    )
+
+
+def orbital_to_inertial(argument_of_latitude, inclination) -> Float[Array, "3 3"]:
+    """Columns $x_0, y_0, z_0$ in Earth-centred inertial components, eq. (D1).
+
+    The inertial third axis is the Earth's spin axis and the first the ascending node
+    (right ascension of the node zero: the atmosphere is axisymmetric, so the node's
+    longitude changes nothing). With $\\psi$ = `argument_of_latitude` $= \\theta +
+    \\theta_p$ (paper eq. 7b) and $i$ = `inclination`:
+    $y_0 = (\\cos\\psi, \\sin\\psi\\cos i, \\sin\\psi\\sin i)$,
+    $z_0 = (-\\sin\\psi, \\cos\\psi\\cos i, \\cos\\psi\\sin i)$,
+    $x_0 = (0, -\\sin i, \\cos i)$. Orbital components `v` map to inertial `v @ M.T`.
+    """
+    sin_psi, cos_psi = jnp.sin(argument_of_latitude), jnp.cos(argument_of_latitude)
+    sin_i, cos_i = jnp.sin(inclination), jnp.cos(inclination)
+    zero = jnp.zeros_like(sin_psi * sin_i)
+    normal = jnp.stack([zero, -sin_i + zero, cos_i + zero])
+    vertical = jnp.stack([cos_psi + zero, sin_psi * cos_i, sin_psi * sin_i])
+    horizontal = jnp.stack([-sin_psi + zero, cos_psi * cos_i, cos_psi * sin_i])
+    return jnp.stack([normal, vertical, horizontal], axis=-1)
+
+
+def earth_axis(argument_of_latitude, inclination) -> Float[Array, " 3"]:
+    """The spin axis $k_E$ in orbital components, eq. (D5).
+
+    $k_E = \\cos i\\,x_0 + \\sin i \\sin\\psi\\,y_0 + \\sin i\\cos\\psi\\,z_0$.
+    """
+    sin_i = jnp.sin(inclination)
+    return jnp.stack(
+        [
+            jnp.cos(inclination) + jnp.zeros_like(argument_of_latitude),
+            sin_i * jnp.sin(argument_of_latitude),
+            sin_i * jnp.cos(argument_of_latitude),
+        ]
+    )
+
+
+def relative_wind(
+    orbit: OrbitState,
+    inclination: ArrayLike,
+    argument_of_perigee: ArrayLike,
+    positions: Float[Array, "points 3"],
+    velocities: Float[Array, "points 3"],
+    rotation_rate: ArrayLike = EARTH_ROTATION_RATE,
+    centre_of_mass_only: bool = False,
+) -> Float[Array, "points 3"]:
+    """Velocity of each point relative to the co-rotating air (m/s), eqs. (D6)-(D7).
+
+    **Arguments:**
+
+    - `orbit`: the `OrbitState` of S; `inclination`, `argument_of_perigee` (rad).
+    - `positions`: points relative to S (m), orbital-frame components.
+    - `velocities`: their inertial velocities relative to S (m/s), orbital components.
+    - `rotation_rate`: $\\sigma$ (rad/s), the air's angular velocity about $k_E$.
+    - `centre_of_mass_only`: the paper's eq. (7): every point is given the wind at S,
+      $V = R_0\\sigma\\cos\\psi\\sin i\\,x_0 + \\dot R_0\\,y_0 + R_0(\\dot\\theta -
+      \\sigma\\cos i)\\,z_0$; otherwise the exact wind
+      $V = \\dot{\\mathbf R}_S + w - \\sigma k_E \\times (R_0 y_0 + R)$.
+
+    **Returns:** $V$ in orbital components, shape `(points, 3)`.
+    """
+    psi = orbit.true_anomaly + jnp.asarray(argument_of_perigee, dtype=float)
+    axis = earth_axis(psi, jnp.asarray(inclination, dtype=float))
+    sigma = jnp.asarray(rotation_rate, dtype=float)
+    zero = jnp.zeros_like(orbit.radius)
+    centre_velocity = jnp.stack([zero, orbit.radius_rate, orbit.radius * orbit.anomaly_rate])
+    centre_position = jnp.stack([zero, orbit.radius, zero])
+    if centre_of_mass_only:
+        wind = centre_velocity - sigma * jnp.cross(axis, centre_position)  # eq. (7a)
+        return jnp.broadcast_to(wind, jnp.shape(positions))
+    absolute = centre_position + positions
+    return centre_velocity + velocities - sigma * jnp.cross(axis, absolute)
+
+
+def _safe_norm(vectors):
+    """|v| along the last axis, with a zero (not NaN) gradient at v = 0."""
+    squared = jnp.sum(vectors**2, axis=-1)
+    positive = squared > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, squared, 1.0)), 0.0)
+
+
+class DragLoads(eqx.Module):
+    """Aerodynamic loads on every point of the system at one instant.
+
+    Rows are the tether's quadrature nodes (from the Shuttle), then the subsatellite,
+    then the Shuttle's attachment point. Vectors in orbital-frame components.
+
+    **Fields:**
+
+    - `positions`: relative to S (m).
+    - `jacobians`: $\\partial R / \\partial q$, shape `(points, 3, coordinates)`
+      (m/rad, m, or dimensionless for the modal amplitudes).
+    - `winds`: velocity relative to the air $V$ (m/s).
+    - `densities`: $\\rho$ (kg/m^3).
+    - `forces`: aerodynamic force (N): on each tether element (the node's share of the
+      tether), on the subsatellite and on the Shuttle.
+    """
+
+    positions: Float[Array, "points 3"]
+    jacobians: Float[Array, "points 3 coordinates"]
+    winds: Float[Array, "points 3"]
+    densities: Float[Array, " points"]
+    forces: Float[Array, "points 3"]
+
+    @property
+    def power(self) -> Float[Array, ""]:
+        """$\\sum F \\cdot V$ (W): the rate of work in the air's frame, $\\le 0$."""
+        return jnp.sum(self.forces * self.winds)
+
+    @property
+    def generalised_force(self) -> Float[Array, " coordinates"]:
+        """$Q_i = \\sum F \\cdot \\partial R / \\partial q_i$, paper eq. (8b), eq. (D10)."""
+        return jnp.einsum("pa,paq->q", self.forces, self.jacobians)
+
+
+class AerodynamicDrag(AbstractGeneralisedForce):
+    """Drag on the tether, the subsatellite and the Shuttle (paper eqs. 6a, 8a, 8b).
+
+    - Tether: cross-flow drag (eq. 8a, D8) on each element of the deformed tether,
+      $dF = -\\tfrac12 C_{d,c}\\,\\rho\\,d_c\\,|V_n|\\,V_n\\,ds$, with $V_n$ the wind
+      normal to the local tangent and $ds$ the deformed element length. With
+      `tether_force="wind"` the force is instead along the whole wind,
+      $-\\tfrac12 C_{d,c}\\rho d_c |V_n| V ds$: projected area times dynamic pressure,
+      the literal reading of eq. (8a) that gives the tether term of eq. (9c).
+    - Subsatellite and Shuttle: $F = -\\tfrac12 C_d A \\rho |V| V$ (eq. 6a), at the
+      subsatellite and at the Shuttle's attachment point.
+
+    The centre of mass stays Keplerian: the uniform part of the drag (the system's mean
+    deceleration, which would decay the orbit) drops out of $Q$ identically, because
+    $\\sum m\\,\\partial R / \\partial q = 0$ (eq. 1a); only the differential drag moves
+    the tether relative to S (docs/drag.md, section "The Shuttle and the Keplerian centre
+    of mass"). The Shuttle's drag therefore acts only through the attachment point's
+    small motion about S; its default area is zero, the paper's limit.
+
+    The tether diameter and the subsatellite's area come from the `TetherSystem`.
+
+    **Fields:**
+
+    - `atmosphere`: an `AbstractAtmosphere`.
+    - `tether_drag_coefficient`, `subsatellite_drag_coefficient`,
+      `shuttle_drag_coefficient`: $C_d \\ge 0$ (dimensionless).
+    - `shuttle_drag_area`: $A_a \\ge 0$ (m^2).
+    - `rotation_rate`: $\\sigma$ (rad/s) of the air; 0 for non-rotating air.
+    - `wind`: `"exact"` (default: the point's own librational and vibrational velocity
+      included, eq. D6) or `"centre_of_mass"` (the paper's eq. 7).
+    - `tether_force`: `"crossflow"` (default) or `"wind"` (see above).
+    """
+
+    atmosphere: AbstractAtmosphere
+    tether_drag_coefficient: Float[Array, ""]
+    subsatellite_drag_coefficient: Float[Array, ""]
+    shuttle_drag_coefficient: Float[Array, ""]
+    shuttle_drag_area: Float[Array, ""]
+    rotation_rate: Float[Array, ""]
+    wind: Literal["exact", "centre_of_mass"] = eqx.field(static=True)
+    tether_force: Literal["crossflow", "wind"] = eqx.field(static=True)
+
+    def __init__(
+        self,
+        atmosphere: AbstractAtmosphere,
+        tether_drag_coefficient: ArrayLike = FREE_MOLECULAR_DRAG_COEFFICIENT,
+        subsatellite_drag_coefficient: ArrayLike = FREE_MOLECULAR_DRAG_COEFFICIENT,
+        shuttle_drag_coefficient: ArrayLike = FREE_MOLECULAR_DRAG_COEFFICIENT,
+        shuttle_drag_area: ArrayLike = 0.0,
+        rotation_rate: ArrayLike = EARTH_ROTATION_RATE,
+        wind: Literal["exact", "centre_of_mass"] = "exact",
+        tether_force: Literal["crossflow", "wind"] = "crossflow",
+    ):
+        self.atmosphere = atmosphere
+        self.tether_drag_coefficient = jnp.asarray(tether_drag_coefficient, dtype=float)
+        self.subsatellite_drag_coefficient = jnp.asarray(subsatellite_drag_coefficient, float)
+        self.shuttle_drag_coefficient = jnp.asarray(shuttle_drag_coefficient, dtype=float)
+        self.shuttle_drag_area = jnp.asarray(shuttle_drag_area, dtype=float)
+        self.rotation_rate = jnp.asarray(rotation_rate, dtype=float)
+        self.wind = wind
+        self.tether_force = tether_force
+
+    def __check_init__(self):
+        if not isinstance(self.atmosphere, AbstractAtmosphere):
+            raise ValueError(
+                f"atmosphere = {self.atmosphere!r}; give an AbstractAtmosphere, e.g. "
+                "PiecewiseExponentialAtmosphere.standard()."
+            )
+        for name in (
+            "tether_drag_coefficient",
+            "subsatellite_drag_coefficient",
+            "shuttle_drag_coefficient",
+        ):
+            _validation.require_nonnegative(name, getattr(self, name))
+        _validation.require_nonnegative("shuttle_drag_area", self.shuttle_drag_area, "m^2")
+        _validation.require_finite("rotation_rate", self.rotation_rate)
+        if self.wind not in ("exact", "centre_of_mass"):
+            raise ValueError(f"wind = {self.wind!r}; use 'exact' or 'centre_of_mass'.")
+        if self.tether_force not in ("crossflow", "wind"):
+            raise ValueError(f"tether_force = {self.tether_force!r}; use 'crossflow' or 'wind'.")
+
+    def loads(
+        self,
+        t: Float[Array, ""],
+        coordinates: Float[Array, " coordinates"],
+        velocities: Float[Array, " coordinates"],
+        context: ForceContext,
+    ) -> DragLoads:
+        """Positions, virtual displacements, winds, densities and forces, eqs. (D6)-(D9)."""
+        system = context.system
+        q = jnp.asarray(coordinates, dtype=float)
+        qdot = jnp.asarray(velocities, dtype=float)
+        prescribed = Prescribed(
+            length=context.length.length,
+            length_rate=context.length.rate,
+            radius=context.orbit.radius,
+            anomaly_rate=context.orbit.anomaly_rate,
+            # Not read by `kinematics`; the force context does not carry mu_E.
+            gravitational_parameter=jnp.zeros_like(context.orbit.radius),
+        )
+
+        def points(q_):
+            kin = kinematics(system, q_, qdot, prescribed)
+            basis = tether_basis(q_[0], q_[1])
+            stacked = jnp.concatenate(
+                [
+                    kin.node_positions,
+                    kin.subsatellite_position[None],
+                    kin.attachment_position[None],
+                ]
+            )
+            return stacked @ basis, (stacked @ basis, kin, basis)
+
+        # Virtual displacements at fixed t (fixed L) and fixed material coordinate xi,
+        # in the q-independent orbital frame (eq. D10).
+        jacobians, (positions, kin, basis) = jax.jacfwd(points, has_aux=True)(q)
+
+        # `kinematics` gives inertial velocities relative to the attachment point A
+        # (its positions before the centre-of-mass shift are measured from A). The
+        # velocity of A relative to S is -P/m with P the momentum relative to A, since
+        # S does not move relative to itself (eq. 1a differentiated; docs/drag.md D6).
+        momentum = (
+            kin.node_masses @ kin.node_velocities
+            + system.subsatellite_mass * kin.subsatellite_velocity
+        )
+        attachment_velocity = -momentum / system.total_mass
+        point_velocities = (
+            jnp.concatenate(
+                [
+                    kin.node_velocities,
+                    kin.subsatellite_velocity[None],
+                    jnp.zeros((1, 3)),
+                ]
+            )
+            + attachment_velocity
+        ) @ basis
+
+        orbit = context.orbit
+        winds = relative_wind(
+            orbit,
+            context.inclination,
+            context.argument_of_perigee,
+            positions,
+            point_velocities,
+            self.rotation_rate,
+            centre_of_mass_only=self.wind == "centre_of_mass",
+        )
+        rotation = orbital_to_inertial(
+            orbit.true_anomaly + context.argument_of_perigee, context.inclination
+        )
+        absolute = (positions + jnp.stack([0.0, 1.0, 0.0]) * orbit.radius) @ rotation.T
+        densities = self.atmosphere.density(absolute, t)
+
+        # Tether: the local tangent dR/dxi of the deformed line (eq. D8), in orbital
+        # components; |dR/dxi| dxi is the deformed element length ds.
+        num_modes = system.num_modes
+        _, weights, _, slopes = modal_quadrature(num_modes, system.quadrature_points)
+        _, _, strain, out_modes, in_modes = split_coordinates(q, num_modes)
+        along = context.length.length * (1.0 + strain) * jnp.ones(weights.shape)
+        tangents = jnp.stack([slopes @ out_modes, along, slopes @ in_modes], axis=-1) @ basis
+        stretch = _safe_norm(tangents)
+        unit_tangents = tangents / stretch[:, None]
+        num_nodes = weights.shape[0]
+        tether_winds = winds[:num_nodes]
+        normal_winds = (
+            tether_winds - jnp.sum(tether_winds * unit_tangents, axis=-1)[:, None] * unit_tangents
+        )
+        normal_speed = _safe_norm(normal_winds)
+        along_force = normal_winds if self.tether_force == "crossflow" else tether_winds
+        tether_forces = (
+            -0.5
+            * self.tether_drag_coefficient
+            * system.tether_diameter
+            * (densities[:num_nodes] * normal_speed * weights * stretch)[:, None]
+            * along_force
+        )  # eq. (8a), (D8)
+
+        def body_force(drag_coefficient, area, density, wind):  # eq. (6a), (D9)
+            return -0.5 * drag_coefficient * area * density * _safe_norm(wind) * wind
+
+        subsatellite_force = body_force(
+            self.subsatellite_drag_coefficient,
+            system.subsatellite_drag_area,
+            densities[num_nodes],
+            winds[num_nodes],
+        )
+        shuttle_force = body_force(
+            self.shuttle_drag_coefficient,
+            self.shuttle_drag_area,
+            densities[num_nodes + 1],
+            winds[num_nodes + 1],
+        )
+        forces = jnp.concatenate([tether_forces, subsatellite_force[None], shuttle_force[None]])
+        return DragLoads(
+            positions=positions,
+            jacobians=jacobians,
+            winds=winds,
+            densities=densities,
+            forces=forces,
+        )
+
+    def __call__(self, t, coordinates, velocities, context):
+        """$Q_i = \\sum F \\cdot \\partial R / \\partial q_i$ (paper eq. 8b, D10)."""
+        return self.loads(t, coordinates, velocities, context).generalised_force

@@ -1,0 +1,163 @@
+"""Modal model at fixed length: quadrature, the Jacobi integral, small oscillations."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import dominant_frequency
+
+import jaxtether as jt
+
+LENGTH = 5e3  # m: short enough that the string modes' end-mass coupling is small
+NUM_MODES = 4
+NUM_SAVES = 3000
+TIGHT = 1e-11  # rtol = atol for the conservation and frequency runs
+
+
+@pytest.fixture(scope="module")
+def setup():
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=NUM_MODES)
+    orbit = jt.KeplerOrbit.circular(220e3)
+    law = jt.FixedLength(LENGTH)
+    model = jt.ModalModel(system, orbit, law)
+    strain = float(model.static_strain(0.0))
+    return system, orbit, law, model, strain
+
+
+def _random_state(num_modes, seed=0):
+    rng = np.random.default_rng(seed)
+    n = 3 + 2 * num_modes
+    q = rng.normal(size=n) * np.r_[0.3, 0.2, 1e-4, np.full(2 * num_modes, 5.0)]
+    qdot = rng.normal(size=n) * np.r_[1e-3, 1e-3, 1e-6, np.full(2 * num_modes, 0.05)]
+    return jnp.asarray(q), jnp.asarray(qdot)
+
+
+def test_quadrature_is_converged():
+    # The default number of Gauss-Legendre nodes must integrate the modal products to
+    # round-off: doubling the nodes changes the Lagrangian and the accelerations by
+    # less than 1e-12 relative.
+    orbit = jt.KeplerOrbit.circular(220e3)
+    law = jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3)
+    lagrangian = eqx.filter_jit(lambda model, t, q, v: model.lagrangian(t, q, v))
+    accelerations = eqx.filter_jit(lambda model, t, q, v: model.accelerations(t, q, v))
+    for num_modes in (1, 6):
+        base = jt.TetherSystem.shuttle_subsatellite(num_modes=num_modes)
+        fine = jt.TetherSystem.shuttle_subsatellite(
+            num_modes=num_modes, quadrature_points=2 * base.quadrature_points
+        )
+        q, qdot = _random_state(num_modes)
+        coarse_model, fine_model = jt.ModalModel(base, orbit, law), jt.ModalModel(fine, orbit, law)
+        t = 3000.0
+        np.testing.assert_allclose(
+            lagrangian(coarse_model, t, q, qdot), lagrangian(fine_model, t, q, qdot), rtol=1e-12
+        )
+        coarse_acc = accelerations(coarse_model, t, q, qdot)
+        fine_acc = accelerations(fine_model, t, q, qdot)
+        np.testing.assert_allclose(
+            coarse_acc, fine_acc, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(fine_acc)))
+        )
+
+
+def test_mass_matrix_is_symmetric_positive_definite(setup):
+    system, orbit, law, model, _ = setup
+    q, qdot = _random_state(NUM_MODES, seed=3)
+    mass = jax.hessian(lambda v: model.lagrangian(100.0, q, v))(qdot)
+    np.testing.assert_allclose(mass, mass.T, rtol=1e-12, atol=1e-9)
+    assert float(jnp.min(jnp.linalg.eigvalsh(mass))) > 0.0
+
+
+def test_jacobi_integral_is_conserved(setup):
+    # Fixed length, circular orbit, no drag: the Lagrangian has no explicit time
+    # dependence, so h = qdot . dL/dqdot - L is constant. Every coordinate is excited.
+    system, orbit, law, model, strain = setup
+    state = jt.TetherState(
+        NUM_MODES,
+        pitch=np.deg2rad(3.0),
+        roll=np.deg2rad(3.0),
+        strain=1.2 * strain,
+        in_plane=[2.0, 1.0, 0.5, 0.2],
+        out_of_plane=[2.0, -1.0, 0.5, -0.2],
+        pitch_rate=1e-4,
+        in_plane_rate=[0.01, 0.0, 0.0, 0.01],
+    )
+    result = jt.simulate(
+        system, orbit, law, state, orbits=3, rtol=TIGHT, atol=TIGHT, num_saves=NUM_SAVES
+    )
+    n = system.num_coordinates
+    equilibrium = model.jacobi_integral(0.0, jnp.zeros(n).at[2].set(strain), jnp.zeros(n))
+    jacobi = np.asarray(result.jacobi)
+    excitation = jacobi[0] - float(equilibrium)
+    assert excitation > 0.0
+    drift = np.max(np.abs(jacobi - jacobi[0]))
+    # The issue's bound: drift below 1e-6 of the excited motion's energy, at a tight
+    # tolerance (measured: ~1e-11).
+    assert drift < 1e-6 * excitation, (drift, excitation)
+
+
+@pytest.fixture(scope="module")
+def small_oscillation_state(setup):
+    _, _, _, _, strain = setup
+    # Amplitudes small enough that the geometric stiffening by the slopes (which raises
+    # the string tension by ~ sum (n pi B_n / L)^2 / strain) stays below 1e-3.
+    return jt.TetherState(
+        NUM_MODES,
+        pitch=np.deg2rad(0.5),
+        roll=np.deg2rad(0.5),
+        strain=1.01 * strain,
+        in_plane=[0.2, 0.1, 0.0, 0.0],
+        out_of_plane=[0.2, 0.1, 0.0, 0.0],
+    )
+
+
+def test_libration_frequencies(setup, small_oscillation_state):
+    system, orbit, law, _, _ = setup
+    result = jt.simulate(
+        system,
+        orbit,
+        law,
+        small_oscillation_state,
+        orbits=3,
+        rtol=TIGHT,
+        atol=TIGHT,
+        num_saves=NUM_SAVES,
+    )
+    omega = float(orbit.mean_motion)
+    pitch = dominant_frequency(result.time, result.pitch)
+    roll = dominant_frequency(result.time, result.roll)
+    # Rigid dumbbell in a circular orbit: sqrt(3) Omega in pitch, 2 Omega in roll. The
+    # issue's 0.2 %: the flexible corrections are O(rho L / m_b * (Omega / omega_1)^2).
+    np.testing.assert_allclose(pitch, np.sqrt(3.0) * omega, rtol=2e-3)
+    np.testing.assert_allclose(roll, 2.0 * omega, rtol=2e-3)
+
+
+def test_axial_and_string_frequencies(setup, small_oscillation_state):
+    system, orbit, law, _, strain = setup
+    result = jt.simulate(
+        system,
+        orbit,
+        law,
+        small_oscillation_state,
+        duration=5000.0,
+        rtol=TIGHT,
+        atol=TIGHT,
+        num_saves=NUM_SAVES,
+    )
+    mass_b = float(system.subsatellite_mass)
+    density = float(system.line_density)
+    stiffness = float(system.axial_stiffness)
+    # Axial: a spring EA / L carrying the end mass plus a third of the tether's.
+    effective_mass = mass_b + density * LENGTH / 3.0
+    axial = np.sqrt(stiffness / (LENGTH * effective_mass))
+    np.testing.assert_allclose(dominant_frequency(result.time, result.strain), axial, rtol=2e-2)
+    # String modes (n pi / L) sqrt(T / rho) with the tension T = EA eps of the uniform
+    # strain. The issue's 2 %: the remaining coupling to the libration through the
+    # tether's mass (rho L / m_b = 5 %) shifts them by ~0.5 %.
+    tension = stiffness * strain
+    for mode in (1, 2):
+        expected = mode * np.pi / LENGTH * np.sqrt(tension / density)
+        index = mode - 1
+        in_plane = dominant_frequency(result.time, result.in_plane[:, index])
+        out_of_plane = dominant_frequency(result.time, result.out_of_plane[:, index])
+        np.testing.assert_allclose(in_plane, expected, rtol=2e-2, err_msg=f"B{mode}")
+        np.testing.assert_allclose(out_of_plane, expected, rtol=2e-2, err_msg=f"A{mode}")

@@ -1,0 +1,119 @@
+"""The simulation entry points: jit, vmap, and readable failures."""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxtether as jt
+
+ORBIT = jt.KeplerOrbit.circular(220e3)
+SYSTEM = jt.TetherSystem.shuttle_subsatellite(num_modes=1)
+DURATION = 600.0  # s: a few axial periods at 1 km, enough to separate the laws
+
+
+def _law(rate):
+    return jt.CombinationLaw(1e3, rate, 10e3, 90e3)
+
+
+def test_vmap_over_laws_matches_loop():
+    rates = jnp.linspace(3e-4, 7e-4, 8)
+    state = jt.TetherState(1, pitch=0.01)
+
+    @eqx.filter_jit
+    def run(law):
+        return jt.solve(jt.ModalModel(SYSTEM, ORBIT, law), state, DURATION, num_saves=50)
+
+    batched = eqx.filter_vmap(run)(eqx.filter_vmap(_law)(rates))
+    for k, rate in enumerate(rates):
+        single = run(_law(rate))
+        # Same per-law arithmetic, but vmap reorders floating-point operations, which
+        # perturbs the adaptive step sizes at round-off; the results then agree far
+        # inside the integration tolerance (1e-8 on the scaled state): measured 7e-12 m.
+        np.testing.assert_allclose(
+            batched.coordinates[k],
+            single.coordinates,
+            rtol=1e-8,
+            atol=1e-10,
+            err_msg=f"law {k}",
+        )
+    assert bool(jnp.all(batched.succeeded))
+    # The laws differ, so the batch is not one run repeated.
+    assert float(jnp.std(batched.pitch[:, -1])) > 1e-6
+
+
+def test_vmap_over_initial_states_matches_loop():
+    pitches = jnp.linspace(-0.05, 0.05, 4)
+    model = jt.ModalModel(SYSTEM, ORBIT, _law(5e-4))
+
+    @eqx.filter_jit
+    def run(pitch):
+        return jt.solve(model, jt.TetherState(1, pitch=pitch), DURATION, num_saves=50)
+
+    batched = jax.vmap(run)(pitches)
+    for k, pitch in enumerate(pitches):
+        # As above: far inside the integration tolerance.
+        np.testing.assert_allclose(
+            batched.coordinates[k], run(pitch).coordinates, rtol=1e-8, atol=1e-10
+        )
+
+
+def test_max_steps_raises_readable_error_and_solve_returns_it():
+    with pytest.raises(jt.SimulationError, match="max_steps = 20 steps and reached only"):
+        jt.simulate(SYSTEM, ORBIT, _law(5e-4), duration=DURATION, max_steps=20)
+    # The pure entry point reports the same failure as a value instead.
+    model = jt.ModalModel(SYSTEM, ORBIT, _law(5e-4))
+    result = jt.solve(model, jt.TetherState(1), DURATION, max_steps=20)
+    assert not bool(result.succeeded)
+    assert result.result == diffrax.RESULTS.max_steps_reached
+
+
+@pytest.mark.parametrize("field", ["pitch", "roll_rate", "in_plane"])
+def test_nan_initial_state_raises_before_solving(field):
+    value = [float("nan")] if field == "in_plane" else float("nan")
+    state = jt.TetherState(1, **{field: value})
+    with pytest.raises(ValueError, match=f"initial_state.{field}"):
+        jt.simulate(SYSTEM, ORBIT, _law(5e-4), state, duration=DURATION)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(duration=None, orbits=None), "exactly one"),
+        (dict(duration=100.0, orbits=1.0), "exactly one"),
+        (dict(duration=-5.0), "duration"),
+        (dict(orbits=float("nan")), "orbits"),
+        (dict(duration=100.0, num_saves=1), "num_saves"),
+    ],
+)
+def test_bad_simulate_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        jt.simulate(SYSTEM, ORBIT, _law(5e-4), **kwargs)
+
+
+def test_mismatched_state_and_retrieval_through_zero():
+    with pytest.raises(ValueError, match="modes"):
+        jt.simulate(SYSTEM, ORBIT, _law(5e-4), jt.TetherState(3), duration=10.0)
+    light_shuttle = jt.TetherSystem.shuttle_subsatellite(num_modes=1, shuttle_mass=10.0)
+    with pytest.raises(ValueError, match="shuttle_mass"):
+        jt.simulate(light_shuttle, ORBIT, _law(5e-4), duration=3e4)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(shuttle_mass=-1.0), "shuttle_mass"),
+        (dict(subsatellite_mass=0.0), "subsatellite_mass"),
+        (dict(line_density=float("nan")), "line_density"),
+        (dict(axial_stiffness=-5e4), "axial_stiffness"),
+        (dict(tether_diameter=0.0), "tether_diameter"),
+        (dict(subsatellite_drag_area=-1.0), "subsatellite_drag_area"),
+        (dict(num_modes=-1), "num_modes"),
+        (dict(num_modes=2.5), "num_modes"),
+    ],
+)
+def test_invalid_system_raises(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        jt.TetherSystem.shuttle_subsatellite(**kwargs)
