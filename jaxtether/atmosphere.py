@@ -201,11 +201,12 @@ class PiecewiseExponentialAtmosphere(AbstractAtmosphere):
 
     $\\ln\\rho$ is linear between consecutive base altitudes $h_k$ and passes through the
     tabulated densities $\\rho_k$ there, so each band's scale height is
-    $H_k = (h_{k+1} - h_k) / \\ln(\\rho_k / \\rho_{k+1})$ (eq. D3). The published
-    table's own scale heights leave jumps of up to a few per cent at the edges; these
-    derived ones differ from them by less than 10 % (checked in
-    `tests/test_atmosphere.py`) and make $\\rho(h)$ continuous. Above the last base
-    altitude the last row's tabulated scale height continues the profile.
+    $H_k = (h_{k+1} - h_k) / \\ln(\\rho_k / \\rho_{k+1})$ (eq. D3), and $\\rho(h)$ is
+    continuous by construction. The published scale heights agree with these derived
+    ones to the table's 4-5 significant figures (at most 4e-4 relative, checked in
+    `tests/test_atmosphere.py`): the published table is the same profile up to its
+    rounding. Above the last base altitude the last row's tabulated scale height
+    continues the profile.
 
     **Fields:**
 

@@ -174,7 +174,7 @@ def test_generalised_force_is_finite_difference_virtual_work(general_case):
             return stacked @ _basis(q_[0], q_[1])
 
         # Steps: 1e-6 rad, 1e-9 strain, 1e-4 m; central-difference truncation ~ step^2
-        # (1e-12 relative) and round-off ~ 1e-16 |R| / step (~1e-10 relative).
+        # (1e-12 relative) and round-off ~ 1e-16 |R| / step (~1e-8 measured).
         steps = np.r_[1e-6, 1e-6, 1e-9, np.full(2 * NUM_MODES, 1e-4)]
         virtual_work = []
         for i, step in enumerate(steps):

@@ -161,3 +161,31 @@ def test_axial_and_string_frequencies(setup, small_oscillation_state):
         out_of_plane = dominant_frequency(result.time, result.out_of_plane[:, index])
         np.testing.assert_allclose(in_plane, expected, rtol=2e-2, err_msg=f"B{mode}")
         np.testing.assert_allclose(out_of_plane, expected, rtol=2e-2, err_msg=f"A{mode}")
+
+
+def test_initial_accelerations_follow_momentum_and_coriolis():
+    # Fig. 2(a) at t = 0, tether along the vertical at rest in the orbital frame.
+    orbit = jt.KeplerOrbit.circular(220e3)
+    law = jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3)
+    omega = float(orbit.mean_motion)
+    history = law(0.0)
+    length, rate = float(history.length), float(history.rate)
+    mass_b, density = 150.0, 1.5e-3
+    inertia = mass_b * length**2 + density * length**3 / 3
+    inertia_rate = (2 * mass_b * length + density * length**2) * rate
+
+    rigid = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=0), orbit, law)
+    q = jnp.zeros(3).at[2].set(rigid.static_strain(0.0))
+    pitch_acceleration = rigid.accelerations(0.0, q, jnp.zeros(3))[0]
+    # d/dt[I (Omega + alpha_dot)] = 0 at alpha = 0: alpha_ddot = -(I_dot / I) Omega.
+    # 1e-5: the finite Shuttle mass (m_b / m_a = 7.5e-4 enters squared-small here).
+    np.testing.assert_allclose(pitch_acceleration, -inertia_rate / inertia * omega, rtol=1e-5)
+
+    flexible = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=2), orbit, law)
+    q = jnp.zeros(7).at[2].set(flexible.static_strain(0.0))
+    b1_acceleration = flexible.accelerations(0.0, q, jnp.zeros(7))[5]
+    # The streaming material's uniform Coriolis acceleration 2 Omega L_dot (toward +z0,
+    # i.e. -k_c) minus the rigid pitch's share xi * 2 Omega L_dot, projected on phi_1:
+    # int (1 - xi) phi_1 d xi = sqrt(2) / pi. 1e-3: the tether's inertial coupling.
+    expected = -np.sqrt(2.0) / np.pi * 2.0 * omega * rate
+    np.testing.assert_allclose(b1_acceleration, expected, rtol=1e-3)

@@ -165,8 +165,9 @@ class LumpedModel(eqx.Module):
         with $\\omega = \\dot\\theta x_0$ and the inertial acceleration relative to S
         $a_k = g_{rel}(R_k) + (F_k + I_k)/m_k - \\sum_j m_j g_{rel}(R_j) / m$:
         spring forces $F_k$ (eq. V4), the reel's mass-flow impulse $I_n$ on the last node
-        (eq. V6) and the uniform term that keeps the centre of mass on the Keplerian orbit
-        (the Lagrange multiplier of the centre-of-mass constraint, eq. V7). Nodes in the
+        while paying out (eq. V6) and the uniform term that keeps the centre of mass on
+        the Keplerian orbit (the Lagrange multiplier of the centre-of-mass constraint,
+        eq. V7). Nodes in the
         reel do not move.
         """
         positions, velocities = y
@@ -202,15 +203,17 @@ class LumpedModel(eqx.Module):
 
         angular_velocity = orbit.anomaly_rate * _ORBIT_NORMAL
         angular_acceleration = orbit.anomaly_acceleration * _ORBIT_NORMAL
-        # Mass enters (or leaves) the last node at the reel-exit material velocity
-        # v_exit = v_A + (s_dot / s)(R_n - R_A), eq. (V6); inertial velocities.
+        # Donor-cell rule, eq. (V6): mass joining the last node while paying out comes
+        # from the reel at the exit velocity v_exit = v_A + (s_dot / s)(R_n - R_A) and
+        # pushes it by m_dot (v_exit - v_n); mass leaving it while reeling in leaves at
+        # the node's own velocity and exerts no force. Inertial velocities.
         exit_minus_last = (
             shuttle_rate
             - last_rate
             + jnp.cross(angular_velocity, shuttle_position - last_position)
             + (reel_rate / reel_length) * (last_position - shuttle_position)
         )
-        forces = forces.at[num_released].add(mass_flow * exit_minus_last)
+        forces = forces.at[num_released].add(jnp.maximum(mass_flow, 0.0) * exit_minus_last)
 
         radius = orbit.radius
         mu = self.orbit.gravitational_parameter

@@ -292,6 +292,12 @@ def solve_lumped(
         for inside, outputs in pieces:
             merged[inside] = np.asarray(outputs[name_index])[inside]
         combined[name] = jnp.asarray(merged)
+    # Pitch from atan2 lies in (-pi, pi]; unwrap it along the series, as the modal
+    # model's pitch is a continuous coordinate (a tumbling tether keeps counting).
+    coordinates = np.asarray(combined["coordinates"]).copy()
+    finite = np.isfinite(coordinates[:, 0])
+    coordinates[finite, 0] = np.unwrap(coordinates[finite, 0])
+    combined["coordinates"] = jnp.asarray(coordinates)
     times = jnp.asarray(save_times)
     return SimulationResult(
         time=times,
