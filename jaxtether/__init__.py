@@ -10,6 +10,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from . import cases as cases  # noqa: E402
 from . import constants as constants  # noqa: E402
 from .deployment import AbstractDeploymentLaw as AbstractDeploymentLaw  # noqa: E402
 from .deployment import CombinationLaw as CombinationLaw  # noqa: E402
@@ -19,6 +20,7 @@ from .deployment import LengthHistory as LengthHistory  # noqa: E402
 from .deployment import UniformLaw as UniformLaw  # noqa: E402
 from .models.modal import AbstractGeneralisedForce as AbstractGeneralisedForce  # noqa: E402
 from .models.modal import ForceContext as ForceContext  # noqa: E402
+from .models.modal import LinearisedModel as LinearisedModel  # noqa: E402
 from .models.modal import ModalModel as ModalModel  # noqa: E402
 from .orbit import KeplerOrbit as KeplerOrbit  # noqa: E402
 from .orbit import OrbitState as OrbitState  # noqa: E402

@@ -8,7 +8,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .deployment import AbstractDeploymentLaw
-from .models.modal import AbstractGeneralisedForce, ModalModel
+from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
 from .state import TetherState
 from .system import TetherSystem
@@ -98,12 +98,12 @@ class SimulationResult(eqx.Module):
         return self.result == diffrax.RESULTS.successful
 
 
-def _vector_field(t, y, model: ModalModel):
+def _vector_field(t, y, model: ModalModel | LinearisedModel):
     return model.vector_field(t, y)
 
 
 def solve(
-    model: ModalModel,
+    model: ModalModel | LinearisedModel,
     initial_state: TetherState,
     duration: float | Array,
     *,
@@ -169,7 +169,7 @@ def _solve(model, initial_state, duration, rtol, atol, *, num_saves, solver, max
     return _result(model, solution)
 
 
-def _result(model: ModalModel, solution) -> SimulationResult:
+def _result(model: ModalModel | LinearisedModel, solution) -> SimulationResult:
     def outputs(t, y):
         q, qdot = model.unpack(y)
         tension_a, tension_b = model.end_tensions(t, q)
@@ -208,6 +208,8 @@ def simulate(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     max_steps: int = DEFAULT_MAX_STEPS,
+    equations: str = "nonlinear",
+    reference_pitch: float = 0.0,
 ) -> SimulationResult:
     """Simulate the modal model and check the outcome.
 
@@ -222,6 +224,8 @@ def simulate(
     - `forces`: external generalised forces (e.g. drag).
     - `solver`, `rtol`, `atol`, `max_steps`: integrator options (diffrax); tolerances
       apply to the scaled state of `ModalModel`.
+    - `equations`: `"nonlinear"` (default) or `"linearised"`, the paper's comparison
+      mode (`LinearisedModel`), linearised about `reference_pitch` (rad).
 
     **Returns:** a `SimulationResult`.
 
@@ -264,6 +268,10 @@ def simulate(
             )
     _check_law_over(law, system, duration)
     model = ModalModel(system, orbit, law, tuple(forces))
+    if equations == "linearised":
+        model = LinearisedModel(model, reference_pitch)
+    elif equations != "nonlinear":
+        raise ValueError(f"equations = {equations!r}; choose 'nonlinear' or 'linearised'.")
     result = solve(
         model,
         initial_state,

@@ -3,4 +3,5 @@
 from .forces import AbstractGeneralisedForce as AbstractGeneralisedForce
 from .forces import ForceContext as ForceContext
 from .lagrangian import Prescribed as Prescribed
+from .linearised import LinearisedModel as LinearisedModel
 from .model import ModalModel as ModalModel

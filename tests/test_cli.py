@@ -1,0 +1,49 @@
+"""The main job end to end: `jaxtether reproduce fig2a --out DIR`."""
+
+import json
+
+import numpy as np
+
+from jaxtether.cli import main
+
+COLUMNS = (
+    "t_s,orbits,length_m,pitch_deg,roll_deg,strain,B1_m,B2_m,B3_m,A1_m,A2_m,A3_m,"
+    "tension_a_N,tension_b_N"
+)
+
+
+def test_reproduce_fig2a_writes_figure_table_and_summary(tmp_path, capsys):
+    code = main(
+        [
+            "--no-cache",
+            "reproduce",
+            "fig2a",
+            "--out",
+            str(tmp_path),
+            "--num-modes",
+            "3",
+            "--saves",
+            "1001",
+        ]
+    )
+    assert code == 0
+    assert "|pitch| peaks at" in capsys.readouterr().out
+    png = (tmp_path / "fig2a.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = (tmp_path / "fig2a.csv").read_text().splitlines()
+    assert lines[0] == COLUMNS
+    table = np.loadtxt(tmp_path / "fig2a.csv", delimiter=",", skiprows=1)
+    assert table.shape == (1001, 14)
+    summary = json.loads((tmp_path / "fig2a.json").read_text())
+    pitch = summary["max_abs_pitch_deg"]
+    # The JSON maxima are those of the CSV series (same run, written twice).
+    assert np.isclose(pitch["abs_value"], np.max(np.abs(table[:, 3])), rtol=1e-9)
+    assert np.isclose(summary["max_abs_B1_m"]["abs_value"], np.max(np.abs(table[:, 6])), rtol=1e-9)
+    # Physics, loosely: the paper's ~23 deg swing and a B1 of tens of metres (N = 3
+    # here; the N = 4 default gives 25.2 deg and 80.5 m), and the deployment reaches
+    # within 0.1 % of L1 + L2 = 100 km.
+    assert 20.0 < pitch["abs_value"] < 30.0
+    assert 40.0 < summary["max_abs_B1_m"]["abs_value"] < 120.0
+    assert abs(table[-1, 2] - 100e3) < 100.0
+    # Out of plane stays exactly zero: no out-of-plane forcing without drag.
+    assert np.all(table[:, 4] == 0.0) and np.all(table[:, 9:12] == 0.0)
