@@ -1,20 +1,50 @@
-"""The paper's cases (Modi & Misra 1979, results section), as ready-made inputs."""
+"""The paper's cases (Modi & Misra 1979, results section), shipped as mission files.
+
+Each case is a TOML mission in `jaxtether/missions/`; `jaxtether reproduce CASE` runs
+it, and `jaxtether run jaxtether/missions/CASE.toml` is the same thing.
+"""
 
 import dataclasses
+import importlib.resources
 
-from .deployment import AbstractDeploymentLaw, CombinationLaw
+from .deployment import AbstractDeploymentLaw
+from .io.mission import Mission, loads_mission, with_overrides
 from .orbit import KeplerOrbit
 from .state import TetherState
 from .system import TetherSystem
 
+PAPER_STATEMENTS = {
+    "fig2a": (
+        "pitch attains a maximum of about 23 deg, then becomes quite small towards the "
+        "terminal phase; B1 builds up to about 100 m from Coriolis excitation, then "
+        "decreases when the deployment rate is reduced"
+    ),
+}
+"""What the paper says of each case (results section and READING-NOTES.md)."""
+
+
+def names() -> list[str]:
+    """The shipped case names."""
+    folder = importlib.resources.files("jaxtether") / "missions"
+    return sorted(
+        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
+    )
+
+
+def mission(name: str, num_modes: int | None = None) -> Mission:
+    """The shipped mission `name`, optionally with another number of modes."""
+    if name not in names():
+        raise ValueError(f"unknown case {name!r}; known cases: {', '.join(names())}")
+    text = (importlib.resources.files("jaxtether") / "missions" / f"{name}.toml").read_text()
+    loaded = loads_mission(text)
+    if num_modes is not None:
+        loaded = with_overrides(loaded, {"system.num_modes": num_modes})
+    return loaded
+
 
 @dataclasses.dataclass(frozen=True)
 class Case:
-    """One simulation case: what to simulate, for how long, and what the paper says.
-
-    **Fields:** `name`; `title`; `system`; `orbit`; `law`; `initial_state`; `orbits`
-    (duration, in orbital periods); `paper` (the paper's statements about the case).
-    """
+    """A case as Python objects: `system`, `orbit`, `law`, `initial_state`, `orbits`."""
 
     name: str
     title: str
@@ -26,28 +56,20 @@ class Case:
     paper: str
 
 
-def fig2a(num_modes: int = 4) -> Case:
-    """Fig. 2(a): in-plane combination deployment, no drag, no initial vibration.
-
-    $c = 5 \\times 10^{-4}$ 1/s, $L_i$ = 1 km, $L_1$ = 10 km, $L_2$ = 90 km, circular orbit
-    at 220 km, 6 orbits; the tether starts along the local vertical with its
-    quasi-static stretch, moving out at the reel speed.
-    """
+def case(name: str, num_modes: int | None = None) -> Case:
+    loaded = mission(name, num_modes)
     return Case(
-        name="fig2a",
-        title="Fig. 2(a): combination deployment 1 km -> ~100 km, in-plane, no drag",
-        system=TetherSystem.shuttle_subsatellite(num_modes=num_modes),
-        orbit=KeplerOrbit.circular(220e3),
-        law=CombinationLaw(1e3, 5e-4, 10e3, 90e3),
-        initial_state=TetherState(num_modes),
-        orbits=6.0,
-        paper=(
-            "pitch attains a maximum of about 23 deg, then becomes quite small towards "
-            "the terminal phase; B1 builds up to about 100 m from Coriolis excitation, "
-            "then decreases when the deployment rate is reduced"
-        ),
+        name=name,
+        title=loaded.output["title"],
+        system=loaded.system,
+        orbit=loaded.orbit,
+        law=loaded.law,
+        initial_state=loaded.initial_state,
+        orbits=float(loaded.simulation["orbits"]),
+        paper=PAPER_STATEMENTS.get(name, ""),
     )
 
 
-CASES = {"fig2a": fig2a}
-"""Registry of case builders by name, as used by `jaxtether reproduce`."""
+def fig2a(num_modes: int = 4) -> Case:
+    """Fig. 2(a): combination deployment 1 km -> ~100 km, in-plane, no drag, 6 orbits."""
+    return case("fig2a", num_modes)

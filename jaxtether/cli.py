@@ -43,62 +43,121 @@ def errors_as_nan() -> None:
     equinox._errors.EQX_ON_ERROR = "nan"
 
 
-def _reproduce(arguments) -> int:
-    from . import cases, io, plotting, simulate
+def run_mission(mission, out, paper: str = "") -> dict:
+    """Simulate a validated mission and write its outputs into `out`; returns the summary."""
+    from . import io, plotting, simulate
 
-    if arguments.case not in cases.CASES:
-        known = ", ".join(sorted(cases.CASES))
-        print(f"unknown case {arguments.case!r}; known cases: {known}", file=sys.stderr)
-        return 2
-    case = cases.CASES[arguments.case](num_modes=arguments.num_modes)
-    out = pathlib.Path(arguments.out)
+    out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    output = mission.output
+    title = output["title"] or output["name"]
+    options = mission.simulate_options()
+    span = f"{options['orbits']:g} orbits" if "orbits" in options else f"{options['duration']:g} s"
     print(
-        f"{case.title}: simulating {case.orbits:g} orbits, N = {case.system.num_modes} modes "
-        "per plane ...",
+        f"{title}: simulating {span}, N = {mission.system.num_modes} modes per plane, "
+        f"{mission.simulation['equations']} equations ...",
         flush=True,
     )
     start = time.perf_counter()
-    result = simulate(
-        case.system,
-        case.orbit,
-        case.law,
-        case.initial_state,
-        orbits=case.orbits,
-        num_saves=arguments.saves,
-    )
+    result = simulate(mission.system, mission.orbit, mission.law, mission.initial_state, **options)
     wall = time.perf_counter() - start
-    stem = out / case.name
-    io.write_csv(result, stem.with_suffix(".csv"))
-    plotting.plot_in_plane(result, stem.with_suffix(".png"), title=case.title)
-    pitch = io.extrema(result, result.pitch_deg)
-    first_mode = io.extrema(result, result.in_plane[:, 0])
+    stem = out / output["name"]
+    formats = output["formats"]
+    written = []
+    if "csv" in formats:
+        written.append(io.write_csv(result, stem.with_suffix(".csv")))
+    for suffix in ("png", "svg"):
+        if suffix in formats:
+            written.append(
+                plotting.plot_result(
+                    result, stem.with_suffix(f".{suffix}"), title=title, plane=output["plane"]
+                )
+            )
+    if "netcdf" in formats:
+        written.append(
+            io.write_netcdf(result, stem.with_suffix(".nc"), {"mission": io.dumps_mission(mission)})
+        )
+    in_plane = output["plane"] == "in"
+    angle = io.extrema(result, result.pitch_deg if in_plane else result.roll_deg)
+    first_mode = io.extrema(result, (result.in_plane if in_plane else result.out_of_plane)[:, 0])
+    angle_name, mode_name = ("pitch", "B1") if in_plane else ("roll", "A1")
     summary = {
-        "case": case.name,
-        "title": case.title,
-        "paper": case.paper,
-        "max_abs_pitch_deg": pitch,
-        "max_abs_B1_m": first_mode,
-        "final_pitch_deg": float(result.pitch_deg[-1]),
+        "case": output["name"],
+        "title": title,
+        "paper": paper,
+        f"max_abs_{angle_name}_deg": angle,
+        f"max_abs_{mode_name}_m": first_mode,
+        f"final_{angle_name}_deg": float((result.pitch_deg if in_plane else result.roll_deg)[-1]),
         "final_length_m": float(result.length[-1]),
-        "num_modes": case.system.num_modes,
+        "num_modes": mission.system.num_modes,
+        "equations": mission.simulation["equations"],
         "num_steps": int(result.num_steps),
         "num_rejected_steps": int(result.num_rejected_steps),
         "wall_time_s": wall,
     }
-    io.write_summary(summary, stem.with_suffix(".json"))
-    side = "ahead of" if pitch["value"] < 0 else "behind"
-    print(
-        f"{case.title}. Over {case.orbits:g} orbits the tether grows from "
-        f"{float(result.length[0]) / 1e3:.1f} km to {float(result.length[-1]) / 1e3:.1f} km. "
-        f"|pitch| peaks at {pitch['abs_value']:.2f} deg ({pitch['value']:+.2f} deg, the "
-        f"subsatellite {side} the local vertical) at {pitch['orbits']:.2f} orbits and "
-        f"ends at {summary['final_pitch_deg']:+.2f} deg; |B1| peaks at "
-        f"{first_mode['abs_value']:.1f} m at {first_mode['orbits']:.2f} orbits. The paper: "
-        f"{case.paper}. Solver: {summary['num_steps']} steps "
-        f"({summary['num_rejected_steps']} rejected), {wall:.1f} s wall time including "
-        f"compilation. Wrote {stem}.png, .csv, .json."
+    if "json" in formats:
+        written.append(io.write_summary(summary, stem.with_suffix(".json")))
+    side = ""
+    if in_plane:
+        side = (
+            ", subsatellite ahead of the local vertical"
+            if angle["value"] < 0
+            else ", subsatellite behind the local vertical"
+        )
+    sentence = (
+        f"{title}. Over {span} the tether goes from {float(result.length[0]) / 1e3:.1f} km "
+        f"to {float(result.length[-1]) / 1e3:.1f} km. |{angle_name}| peaks at "
+        f"{angle['abs_value']:.2f} deg ({angle['value']:+.2f} deg{side}) at "
+        f"{angle['orbits']:.2f} orbits and ends at "
+        f"{summary[f'final_{angle_name}_deg']:+.2f} deg; |{mode_name}| peaks at "
+        f"{first_mode['abs_value']:.1f} m at {first_mode['orbits']:.2f} orbits. "
     )
+    if paper:
+        sentence += f"The paper: {paper}. "
+    sentence += (
+        f"Solver: {summary['num_steps']} steps ({summary['num_rejected_steps']} rejected), "
+        f"{wall:.1f} s wall time including compilation. Wrote "
+        + ", ".join(str(p) for p in written)
+        + "."
+    )
+    print(sentence)
+    return summary
+
+
+def _reproduce(arguments) -> int:
+    from . import cases
+
+    names = cases.names() if arguments.case == "all" else [arguments.case]
+    for name in names:
+        if name not in cases.names():
+            print(
+                f"unknown case {name!r}; known cases: {', '.join(cases.names())}, all",
+                file=sys.stderr,
+            )
+            return 2
+    for name in names:
+        mission = cases.mission(name, arguments.num_modes)
+        if arguments.saves is not None:
+            mission = _override(mission, {"simulation.num_saves": arguments.saves})
+        run_mission(mission, arguments.out, paper=cases.PAPER_STATEMENTS.get(name, ""))
+    return 0
+
+
+def _override(mission, overrides):
+    from .io.mission import with_overrides
+
+    return with_overrides(mission, overrides)
+
+
+def _run(arguments) -> int:
+    from .io.mission import MissionError, load_mission
+
+    try:
+        mission = load_mission(arguments.mission)
+    except MissionError as error:
+        print(f"{arguments.mission}: {error}", file=sys.stderr)
+        return 2
+    run_mission(mission, arguments.out)
     return 0
 
 
@@ -115,22 +174,42 @@ def main(argv=None) -> int:
     )
     commands = parser.add_subparsers(dest="command", required=True)
     reproduce = commands.add_parser(
-        "reproduce", help="reproduce one of the paper's cases: figure, CSV and JSON"
+        "reproduce",
+        help="reproduce one of the paper's cases (figure, CSV, NetCDF and JSON)",
+        description="Run a shipped paper case (jaxtether/missions/CASE.toml) and write "
+        "DIR/CASE.png, .csv (one row per saved time), .nc (full state, units) and .json "
+        "(maxima with times).",
     )
-    reproduce.add_argument("case", help="case name, e.g. fig2a")
+    reproduce.add_argument("case", help="case name (fig2a, ...) or 'all'")
     reproduce.add_argument("--out", required=True, help="output directory (created if missing)")
     reproduce.add_argument(
-        "--num-modes", type=int, default=4, help="sine modes per plane, N (default 4)"
+        "--num-modes",
+        type=int,
+        default=None,
+        help="sine modes per plane, N (default: the case's, 4)",
     )
     reproduce.add_argument(
-        "--saves", type=int, default=1201, help="saved time points, ends included (default 1201)"
+        "--saves",
+        type=int,
+        default=None,
+        help="saved time points, ends included (default: the case's, 1201)",
     )
+    run = commands.add_parser(
+        "run",
+        help="run a mission file",
+        description="Simulate the mission described by a TOML file (format: docs/missions.md) "
+        "and write its outputs to DIR.",
+    )
+    run.add_argument("mission", help="path to the mission TOML file")
+    run.add_argument("--out", required=True, help="output directory (created if missing)")
     arguments = parser.parse_args(argv)
     if not arguments.no_cache:
         errors_as_nan()
         enable_compilation_cache()
     if arguments.command == "reproduce":
         return _reproduce(arguments)
+    if arguments.command == "run":
+        return _run(arguments)
     parser.error(f"unknown command {arguments.command}")
     return 2
 

@@ -11,18 +11,27 @@ import numpy as np  # noqa: E402
 from .simulate import SimulationResult  # noqa: E402
 
 
-def plot_in_plane(result: SimulationResult, path, title: str = "", num_modes: int = 3):
-    """Pitch (deg), length (km) and $B_1..B_n$ (m) against orbits, one panel each.
+def plot_result(
+    result: SimulationResult, path, title: str = "", plane: str = "in", num_modes: int = 3
+):
+    """Paper-style panels against orbits, one quantity each; returns the written path.
 
-    The layout follows the paper's Fig. 2. Returns the written path.
+    `plane="in"`: pitch (deg), length (km), $B_1..B_n$ (m), as the paper's Fig. 2;
+    `plane="out"`: roll (deg), length (km), $A_1..A_n$ (m), as its Figs. 3 and 4. The
+    file type follows the suffix of `path` (PNG, SVG, PDF).
     """
     shown = min(num_modes, result.num_modes)
     orbits = np.asarray(result.orbits)
-    panels = [
-        ("pitch (deg)", np.asarray(result.pitch_deg)),
-        ("L (km)", np.asarray(result.length) / 1e3),
-    ]
-    panels += [(f"$B_{n + 1}$ (m)", np.asarray(result.in_plane[:, n])) for n in range(shown)]
+    if plane == "in":
+        angle = ("pitch (deg)", np.asarray(result.pitch_deg))
+        modes, symbol = result.in_plane, "B"
+    elif plane == "out":
+        angle = ("roll (deg)", np.asarray(result.roll_deg))
+        modes, symbol = result.out_of_plane, "A"
+    else:
+        raise ValueError(f"plane = {plane!r}; use 'in' or 'out'.")
+    panels = [angle, ("L (km)", np.asarray(result.length) / 1e3)]
+    panels += [(f"${symbol}_{n + 1}$ (m)", np.asarray(modes[:, n])) for n in range(shown)]
     figure, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(6.5, 1.7 * len(panels) + 0.6))
     for axis, (label, values) in zip(axes, panels):
         axis.plot(orbits, values, linewidth=0.9, color="black")

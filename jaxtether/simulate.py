@@ -97,6 +97,18 @@ class SimulationResult(eqx.Module):
     def succeeded(self) -> Array:
         return self.result == diffrax.RESULTS.successful
 
+    def to_dataframe(self):
+        """The series as a `pandas.DataFrame` (see `jaxtether.io.to_dataframe`)."""
+        from .io.datasets import to_dataframe
+
+        return to_dataframe(self)
+
+    def to_xarray(self):
+        """The series as an `xarray.Dataset` with units (see `jaxtether.io.to_dataset`)."""
+        from .io.datasets import to_dataset
+
+        return to_dataset(self)
+
 
 def _vector_field(t, y, model: ModalModel | LinearisedModel):
     return model.vector_field(t, y)

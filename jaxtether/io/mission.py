@@ -1,0 +1,399 @@
+"""Mission files: a TOML description of one simulation, strictly validated.
+
+Units are in the key names (`_kg`, `_m`, `_km`, `_deg`, `_per_s`, `_N`, ...); angles in
+files are degrees, lengths of tethers kilometres, and the package converts them to SI.
+Every key is listed in `SCHEMA` below with its type, whether it is required, and its
+allowed range; anything else is an error that names the key path, the value and what is
+allowed. `docs/missions.md` documents the format with an example.
+"""
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+from collections.abc import Callable
+
+import numpy as np
+import tomli_w
+
+from ..deployment import CombinationLaw, ExponentialLaw, FixedLength, UniformLaw
+from ..orbit import KeplerOrbit
+from ..state import TetherState
+from ..system import TetherSystem
+
+
+class MissionError(ValueError):
+    """A mission file is malformed; the message names the key path."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    """One allowed key: its type(s), whether required, a range check, and its meaning."""
+
+    kind: type | tuple[type, ...]
+    required: bool = False
+    default: object = None
+    check: Callable[[object], bool] | None = None
+    allowed: str = ""
+    doc: str = ""
+
+
+def _positive(value) -> bool:
+    return value > 0
+
+
+def _nonnegative(value) -> bool:
+    return value >= 0
+
+
+NUMBER = (int, float)
+# Defaults of [system] are the paper's Shuttle/subsatellite preset.
+_PRESET = TetherSystem.shuttle_subsatellite()
+LAW_TYPES = ("uniform", "exponential", "combination", "fixed")
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "system": {
+        "shuttle_mass_kg": Key(
+            NUMBER,
+            default=2.0e5,
+            check=_positive,
+            allowed="> 0",
+            doc="Shuttle with reel and whole tether",
+        ),
+        "subsatellite_mass_kg": Key(NUMBER, default=150.0, check=_positive, allowed="> 0"),
+        "line_density_kg_per_m": Key(NUMBER, default=1.5e-3, check=_positive, allowed="> 0"),
+        "axial_stiffness_N": Key(NUMBER, default=5.0e4, check=_positive, allowed="> 0", doc="EA"),
+        "tether_diameter_m": Key(
+            NUMBER, default=float(_PRESET.tether_diameter), check=_positive, allowed="> 0"
+        ),
+        "subsatellite_drag_area_m2": Key(
+            NUMBER,
+            default=float(_PRESET.subsatellite_drag_area),
+            check=_nonnegative,
+            allowed=">= 0",
+        ),
+        "num_modes": Key(
+            int, default=4, check=lambda n: 0 <= n <= 32, allowed="a whole number 0..32"
+        ),
+        "tension_only": Key(bool, default=False),
+    },
+    "orbit": {
+        "perigee_altitude_km": Key(
+            NUMBER, required=True, check=lambda h: 80 <= h <= 40000, allowed="80 .. 40000 km"
+        ),
+        "eccentricity": Key(
+            NUMBER, default=0.0, check=lambda e: 0 <= e < 0.9, allowed="0 <= e < 0.9"
+        ),
+        "inclination_deg": Key(
+            NUMBER, default=0.0, check=lambda i: 0 <= i <= 180, allowed="0 .. 180 deg"
+        ),
+        "argument_of_perigee_deg": Key(
+            NUMBER, default=0.0, check=math.isfinite, allowed="a finite angle"
+        ),
+        "initial_true_anomaly_deg": Key(
+            NUMBER, default=0.0, check=math.isfinite, allowed="a finite angle"
+        ),
+    },
+    "law": {
+        "type": Key(
+            str, required=True, check=lambda s: s in LAW_TYPES, allowed=" | ".join(LAW_TYPES)
+        ),
+        "initial_length_km": Key(NUMBER, required=True, check=_positive, allowed="> 0"),
+        "rate_per_s": Key(
+            NUMBER, check=lambda c: c != 0 and abs(c) < 1.0, allowed="nonzero, |c| < 1 1/s"
+        ),
+        "final_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+        "first_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+        "second_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+    },
+    "initial_state": {
+        "pitch_deg": Key(
+            NUMBER, default=0.0, check=lambda a: abs(a) < 90, allowed="|pitch| < 90 deg"
+        ),
+        "roll_deg": Key(
+            NUMBER, default=0.0, check=lambda a: abs(a) < 90, allowed="|roll| < 90 deg"
+        ),
+        "pitch_rate_deg_per_s": Key(NUMBER, default=0.0, check=math.isfinite, allowed="finite"),
+        "roll_rate_deg_per_s": Key(NUMBER, default=0.0, check=math.isfinite, allowed="finite"),
+        "strain": Key(
+            (str, float, int),
+            default="static",
+            check=lambda s: s == "static" or (not isinstance(s, str) and abs(s) < 0.1),
+            allowed="'static' or a number with |strain| < 0.1",
+        ),
+        "in_plane_m": Key(list, default=[], allowed="a list of N numbers (B_n, m)"),
+        "out_of_plane_m": Key(list, default=[], allowed="a list of N numbers (A_n, m)"),
+    },
+    "simulation": {
+        "orbits": Key(NUMBER, check=lambda n: 0 < n <= 1000, allowed="0 < orbits <= 1000"),
+        "duration_s": Key(NUMBER, check=lambda d: 0 < d <= 1e8, allowed="0 < duration <= 1e8 s"),
+        "num_saves": Key(
+            int, default=1201, check=lambda n: 2 <= n <= 1_000_000, allowed="2 .. 1000000"
+        ),
+        "equations": Key(
+            str,
+            default="nonlinear",
+            check=lambda s: s in ("nonlinear", "linearised"),
+            allowed="nonlinear | linearised",
+        ),
+        "rtol": Key(
+            float, default=1e-8, check=lambda r: 1e-14 <= r <= 1e-2, allowed="1e-14 .. 1e-2"
+        ),
+        "atol": Key(
+            float, default=1e-8, check=lambda r: 1e-14 <= r <= 1e-2, allowed="1e-14 .. 1e-2"
+        ),
+        "max_steps": Key(
+            int, default=400_000, check=lambda n: 10 <= n <= 10**8, allowed="10 .. 1e8"
+        ),
+    },
+    "output": {
+        "name": Key(
+            str,
+            default="mission",
+            check=lambda s: s.isidentifier(),
+            allowed="a file stem of letters, digits and _",
+        ),
+        "title": Key(str, default=""),
+        "plane": Key(
+            str,
+            default="in",
+            check=lambda s: s in ("in", "out"),
+            allowed="in (pitch, B_n) | out (roll, A_n)",
+        ),
+        "formats": Key(
+            list,
+            default=["png", "csv", "json", "netcdf"],
+            check=lambda f: (
+                all(isinstance(x, str) for x in f)
+                and set(f) <= {"png", "svg", "csv", "json", "netcdf"}
+            ),
+            allowed="a subset of png, svg, csv, json, netcdf",
+        ),
+    },
+}
+REQUIRED_SECTIONS = ("orbit", "law", "simulation")
+
+
+def _type_name(kind) -> str:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "list"}
+    return " or ".join(dict.fromkeys(names[k] for k in kinds))
+
+
+def _check_value(path: str, key: Key, value):
+    kinds = key.kind if isinstance(key.kind, tuple) else (key.kind,)
+    # TOML booleans are Python ints; a number key must not accept true/false.
+    is_bool = isinstance(value, bool)
+    if (is_bool and bool not in kinds) or not isinstance(value, kinds):
+        raise MissionError(
+            f"{path} = {value!r}: expected {_type_name(key.kind)}"
+            + (f" ({key.allowed})" if key.allowed else "")
+        )
+    if isinstance(value, float) and not math.isfinite(value):
+        raise MissionError(f"{path} = {value!r}: must be finite ({key.allowed or 'a number'})")
+    if key.check is not None and not key.check(value):
+        raise MissionError(f"{path} = {value!r}: out of range; allowed: {key.allowed}")
+
+
+def validate(raw: dict) -> dict:
+    """Check a parsed mission against `SCHEMA`; return it with defaults filled in."""
+    if not isinstance(raw, dict):
+        raise MissionError("mission: the file must be a TOML table of sections")
+    for section in raw:
+        if section not in SCHEMA:
+            raise MissionError(f"{section}: unknown section; allowed sections: {', '.join(SCHEMA)}")
+    for section in REQUIRED_SECTIONS:
+        if section not in raw:
+            raise MissionError(
+                f"{section}: missing section (required: {', '.join(REQUIRED_SECTIONS)})"
+            )
+    normalised = {}
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        if not isinstance(given, dict):
+            raise MissionError(f"{section} = {given!r}: expected a table [{section}]")
+        for name in given:
+            if name not in keys:
+                raise MissionError(
+                    f"{section}.{name}: unknown key; allowed keys in [{section}]: "
+                    + ", ".join(keys)
+                )
+        values = {}
+        for name, key in keys.items():
+            path = f"{section}.{name}"
+            if name in given:
+                _check_value(path, key, given[name])
+                values[name] = given[name]
+            elif key.required:
+                raise MissionError(
+                    f"{path}: missing required key ({key.allowed or _type_name(key.kind)})"
+                )
+            elif key.default is not None:
+                values[name] = key.default
+        normalised[section] = values
+    _check_consistency(normalised)
+    return normalised
+
+
+def _check_consistency(mission: dict) -> None:
+    law = mission["law"]
+    needs = {
+        "uniform": ("rate_per_s", "final_length_km"),
+        "exponential": ("rate_per_s", "final_length_km"),
+        "combination": ("rate_per_s", "first_switch_length_km", "second_switch_length_km"),
+        "fixed": (),
+    }[law["type"]]
+    for name in needs:
+        if name not in law:
+            raise MissionError(f"law.{name}: missing; a {law['type']} law needs {', '.join(needs)}")
+    extra = sorted(set(law) - {"type", "initial_length_km", *needs})
+    if extra:
+        uses = ", ".join(("initial_length_km", *needs))
+        raise MissionError(f"law.{extra[0]}: not used by a {law['type']} law (it uses {uses})")
+    simulation = mission["simulation"]
+    if ("orbits" in simulation) == ("duration_s" in simulation):
+        raise MissionError(
+            "simulation.orbits: give exactly one of simulation.orbits or simulation.duration_s"
+        )
+    modes = mission["system"]["num_modes"]
+    for name in ("in_plane_m", "out_of_plane_m"):
+        amplitudes = mission["initial_state"][name]
+        path = f"initial_state.{name}"
+        if amplitudes and len(amplitudes) != modes:
+            raise MissionError(f"{path} = {amplitudes!r}: needs {modes} values (system.num_modes)")
+        for value in amplitudes:
+            if isinstance(value, bool) or not isinstance(value, NUMBER) or not math.isfinite(value):
+                raise MissionError(
+                    f"{path} = {amplitudes!r}: every entry must be a finite number (m)"
+                )
+
+
+@dataclasses.dataclass(frozen=True)
+class Mission:
+    """A validated mission: the normalised table and the package objects built from it."""
+
+    table: dict
+    system: TetherSystem
+    orbit: KeplerOrbit
+    law: object
+    initial_state: TetherState
+
+    @property
+    def simulation(self) -> dict:
+        return self.table["simulation"]
+
+    @property
+    def output(self) -> dict:
+        return self.table["output"]
+
+    def simulate_options(self) -> dict:
+        """Keyword arguments for `jaxtether.simulate`."""
+        simulation = self.simulation
+        options = dict(
+            num_saves=simulation["num_saves"],
+            rtol=simulation["rtol"],
+            atol=simulation["atol"],
+            max_steps=simulation["max_steps"],
+            equations=simulation["equations"],
+        )
+        if "orbits" in simulation:
+            options["orbits"] = float(simulation["orbits"])
+        else:
+            options["duration"] = float(simulation["duration_s"])
+        return options
+
+
+def _build(table: dict) -> Mission:
+    system_table = table["system"]
+    try:
+        system = TetherSystem(
+            shuttle_mass=system_table["shuttle_mass_kg"],
+            subsatellite_mass=system_table["subsatellite_mass_kg"],
+            line_density=system_table["line_density_kg_per_m"],
+            axial_stiffness=system_table["axial_stiffness_N"],
+            tether_diameter=system_table["tether_diameter_m"],
+            subsatellite_drag_area=system_table["subsatellite_drag_area_m2"],
+            num_modes=system_table["num_modes"],
+            tension_only=system_table["tension_only"],
+        )
+        orbit_table = table["orbit"]
+        orbit = KeplerOrbit.from_perigee_altitude(
+            orbit_table["perigee_altitude_km"] * 1e3,
+            orbit_table["eccentricity"],
+            inclination=np.deg2rad(orbit_table["inclination_deg"]),
+            argument_of_perigee=np.deg2rad(orbit_table["argument_of_perigee_deg"]),
+            initial_true_anomaly=np.deg2rad(orbit_table["initial_true_anomaly_deg"]),
+        )
+    except ValueError as error:
+        raise MissionError(f"system/orbit: {error}") from error
+    law_table = table["law"]
+    kind = law_table["type"]
+    initial = law_table["initial_length_km"] * 1e3
+    try:
+        if kind == "fixed":
+            law = FixedLength(initial)
+        elif kind == "combination":
+            law = CombinationLaw(
+                initial,
+                law_table["rate_per_s"],
+                law_table["first_switch_length_km"] * 1e3,
+                law_table["second_switch_length_km"] * 1e3,
+            )
+        else:
+            family = UniformLaw if kind == "uniform" else ExponentialLaw
+            law = family(initial, law_table["rate_per_s"], law_table["final_length_km"] * 1e3)
+    except ValueError as error:
+        raise MissionError(f"law: {error}") from error
+    state_table = table["initial_state"]
+    modes = system.num_modes
+    strain = state_table["strain"]
+    initial_state = TetherState(
+        modes,
+        pitch=np.deg2rad(state_table["pitch_deg"]),
+        roll=np.deg2rad(state_table["roll_deg"]),
+        pitch_rate=np.deg2rad(state_table["pitch_rate_deg_per_s"]),
+        roll_rate=np.deg2rad(state_table["roll_rate_deg_per_s"]),
+        strain=None if strain == "static" else float(strain),
+        in_plane=state_table["in_plane_m"] or None,
+        out_of_plane=state_table["out_of_plane_m"] or None,
+    )
+    return Mission(table, system, orbit, law, initial_state)
+
+
+def loads_mission(text: str) -> Mission:
+    """Parse and validate a mission from TOML text."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise MissionError(f"mission: not valid TOML: {error}") from error
+    return _build(validate(raw))
+
+
+def with_overrides(mission: Mission, overrides: dict) -> Mission:
+    """A copy of `mission` with `{"section.key": value}` replaced, re-validated."""
+    table = {section: dict(values) for section, values in mission.table.items()}
+    for path, value in overrides.items():
+        section, key = path.split(".")
+        table[section][key] = value
+    return _build(validate(table))
+
+
+def load_mission(path) -> Mission:
+    """Parse and validate a mission file."""
+    path = pathlib.Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise MissionError(f"{path}: cannot read the mission file ({error.strerror})") from error
+    return loads_mission(text)
+
+
+def dumps_mission(mission: Mission) -> str:
+    """The mission's normalised table as TOML (defaults written out)."""
+    return tomli_w.dumps(mission.table)
+
+
+def save_mission(mission: Mission, path) -> pathlib.Path:
+    path = pathlib.Path(path)
+    path.write_text(dumps_mission(mission))
+    return path

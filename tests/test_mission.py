@@ -1,0 +1,125 @@
+"""Mission files: strict validation, round trip, and the self-describing exports."""
+
+import numpy as np
+import pytest
+
+import jaxtether as jt
+from jaxtether import io
+
+VALID = """
+[system]
+num_modes = 2
+
+[orbit]
+perigee_altitude_km = 220.0
+
+[law]
+type = "combination"
+initial_length_km = 1.0
+rate_per_s = 5e-4
+first_switch_length_km = 10.0
+second_switch_length_km = 90.0
+
+[simulation]
+duration_s = 300.0
+num_saves = 31
+"""
+
+
+def _replace(old: str, new: str) -> str:
+    assert old in VALID, old
+    return VALID.replace(old, new)
+
+
+MALFORMED = [
+    # (mission text, the key path the message must name)
+    (VALID + "\n[weather]\nwind = 1\n", "weather"),
+    (_replace("num_modes = 2", "num_modes = 2\nmodes = 3"), "system.modes"),
+    (_replace("num_modes = 2", "num_modes = 2.5"), "system.num_modes"),
+    (_replace("num_modes = 2", "num_modes = -1"), "system.num_modes"),
+    (_replace("num_modes = 2", "num_modes = true"), "system.num_modes"),
+    (_replace("num_modes = 2", "shuttle_mass_kg = -5.0"), "system.shuttle_mass_kg"),
+    (_replace("num_modes = 2", 'axial_stiffness_N = "stiff"'), "system.axial_stiffness_N"),
+    (
+        _replace("perigee_altitude_km = 220.0", "perigee_altitude_km = 10.0"),
+        "orbit.perigee_altitude_km",
+    ),
+    (_replace("perigee_altitude_km = 220.0", "eccentricity = 0.1"), "orbit.perigee_altitude_km"),
+    (
+        _replace("perigee_altitude_km = 220.0", "perigee_altitude_km = nan"),
+        "orbit.perigee_altitude_km",
+    ),
+    (_replace('type = "combination"', 'type = "spiral"'), "law.type"),
+    (_replace("rate_per_s = 5e-4", "rate_per_s = 0.0"), "law.rate_per_s"),
+    (_replace("rate_per_s = 5e-4\n", ""), "law.rate_per_s"),
+    (_replace("second_switch_length_km = 90.0", "second_switch_length_km = 5.0"), "law"),
+    (
+        _replace(
+            "second_switch_length_km = 90.0",
+            "second_switch_length_km = 90.0\nfinal_length_km = 50.0",
+        ),
+        "law.final_length_km",
+    ),
+    (_replace("duration_s = 300.0", "orbits = 2.0\nduration_s = 300.0"), "simulation.orbits"),
+    (_replace("duration_s = 300.0\n", ""), "simulation.orbits"),
+    (_replace("num_saves = 31", "num_saves = 1"), "simulation.num_saves"),
+    (_replace("num_saves = 31", 'num_saves = 31\nequations = "cubic"'), "simulation.equations"),
+    (VALID + "\n[initial_state]\nin_plane_m = [1.0]\n", "initial_state.in_plane_m"),
+    (VALID + "\n[initial_state]\npitch_deg = 120.0\n", "initial_state.pitch_deg"),
+    (VALID + '\n[initial_state]\nstrain = "stretched"\n', "initial_state.strain"),
+    (VALID + '\n[output]\nformats = ["png", "gif"]\n', "output.formats"),
+    (VALID.replace("[orbit]\nperigee_altitude_km = 220.0\n", ""), "orbit"),
+    ("[system\nnum_modes = 2", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("text, path", MALFORMED, ids=[p for _, p in MALFORMED])
+def test_malformed_mission_names_the_key(text, path):
+    with pytest.raises(io.MissionError) as raised:
+        io.loads_mission(text)
+    assert path in str(raised.value), str(raised.value)
+
+
+def test_valid_mission_round_trips(tmp_path):
+    mission = io.loads_mission(VALID)
+    path = io.save_mission(mission, tmp_path / "mission.toml")
+    again = io.load_mission(path)
+    assert again.table == mission.table
+    assert io.dumps_mission(again) == io.dumps_mission(mission)
+    # Units converted to SI on the way in.
+    assert float(mission.law.first_switch_length) == 10e3
+    assert float(mission.orbit.semi_major_axis) == jt.constants.EARTH_EQUATORIAL_RADIUS + 220e3
+
+
+@pytest.fixture(scope="module")
+def short_result():
+    mission = io.loads_mission(VALID)
+    return jt.simulate(
+        mission.system,
+        mission.orbit,
+        mission.law,
+        mission.initial_state,
+        **mission.simulate_options(),
+    )
+
+
+def test_netcdf_reopens_with_units_and_dimensions(short_result, tmp_path):
+    import xarray as xr
+
+    path = io.write_netcdf(short_result, tmp_path / "run.nc")
+    with xr.open_dataset(path) as dataset:
+        assert dataset["in_plane"].dims == ("time", "mode")
+        assert dataset["pitch"].attrs["units"] == "deg"
+        assert dataset["tension_shuttle"].attrs["units"] == "N"
+        assert dataset["time"].attrs["units"] == "s"
+        # Written as float64, reopened bit for bit.
+        np.testing.assert_array_equal(dataset["pitch"].values, np.asarray(short_result.pitch_deg))
+        np.testing.assert_array_equal(dataset["mode"].values, [1, 2])
+
+
+def test_dataframe_columns_carry_units(short_result):
+    frame = short_result.to_dataframe()
+    assert frame.index.name == "time_s"
+    for column in ("pitch_deg", "B1_m", "A2_m", "tension_shuttle_N", "length_m"):
+        assert column in frame.columns
+    np.testing.assert_array_equal(frame["B2_m"].to_numpy(), np.asarray(short_result.in_plane[:, 1]))
