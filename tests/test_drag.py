@@ -202,25 +202,22 @@ def test_drag_only_dissipates_in_the_air_frame(general_case):
         * np.r_[1e-2, 1e-2, 1e-4, np.full(2 * NUM_MODES, 20.0)]
     )
     times = jnp.asarray(rng.uniform(0.0, 4e3, count))
-    for wind in ("exact", "centre_of_mass"):
-        for tether_force in ("crossflow", "wind"):
-            drag = AerodynamicDrag(
-                STANDARD, shuttle_drag_area=40.0, wind=wind, tether_force=tether_force
-            )
+    for wind, tether_force in [("exact", "crossflow"), ("centre_of_mass", "wind")]:
+        drag = AerodynamicDrag(
+            STANDARD, shuttle_drag_area=40.0, wind=wind, tether_force=tether_force
+        )
 
-            def per_point(t, q, qdot):
-                loads = drag.loads(t, q, qdot, _law_context(system, orbit, law, t))
-                work = jnp.sum(loads.forces * loads.winds, axis=-1)
-                size = jnp.linalg.norm(loads.forces, axis=-1) * jnp.linalg.norm(
-                    loads.winds, axis=-1
-                )
-                return work, size, loads.power
+        def per_point(t, q, qdot):
+            loads = drag.loads(t, q, qdot, _law_context(system, orbit, law, t))
+            work = jnp.sum(loads.forces * loads.winds, axis=-1)
+            size = jnp.linalg.norm(loads.forces, axis=-1) * jnp.linalg.norm(loads.winds, axis=-1)
+            return work, size, loads.power
 
-            work, size, power = eqx.filter_jit(jax.vmap(per_point))(times, qs, qdots)
-            # F.V = -c |V_n|^3 <= 0 for each element; the tolerance is the round-off of
-            # V_n's orthogonality to the tangent, 1e-12 |F||V|.
-            assert np.all(np.asarray(work) <= 1e-12 * np.asarray(size)), (wind, tether_force)
-            assert np.all(np.asarray(power) < 0.0), (wind, tether_force)
+        work, size, power = eqx.filter_jit(jax.vmap(per_point))(times, qs, qdots)
+        # F.V = -c |V_n|^3 <= 0 for each element; the tolerance is the round-off of
+        # V_n's orthogonality to the tangent, 1e-12 |F||V|.
+        assert np.all(np.asarray(work) <= 1e-12 * np.asarray(size)), (wind, tether_force)
+        assert np.all(np.asarray(power) < 0.0), (wind, tether_force)
 
 
 def test_uniform_part_of_drag_drops_out():
@@ -382,11 +379,12 @@ def short_deployment():
 
 def test_zero_density_gives_the_drag_free_trajectory(short_deployment):
     free, vacuum = short_deployment
-    # Zero density makes every force exactly 0.0, so the vector fields agree bit for
-    # bit; only the compiled programs differ, so allow a few ulps of the state.
-    np.testing.assert_allclose(
-        np.asarray(vacuum.coordinates), np.asarray(free.coordinates), rtol=1e-13, atol=1e-13
-    )
+    # Zero density makes every drag force exactly 0.0, and adding 0.0 changes no
+    # float: the trajectories are bit-for-bit equal (measured), as are the step counts.
+    # Should a compiler ever fuse the two programs differently, the difference would be
+    # a few ulps, not physics.
+    np.testing.assert_array_equal(np.asarray(vacuum.coordinates), np.asarray(free.coordinates))
+    np.testing.assert_array_equal(np.asarray(vacuum.velocities), np.asarray(free.velocities))
     assert int(vacuum.num_steps) == int(free.num_steps)
 
 

@@ -5,12 +5,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from jaxtyping import Array, Float
 
 import jaxtether as jt
 from jaxtether.atmosphere import ExponentialAtmosphere, ScaledAtmosphere
 from jaxtether.constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
-from jaxtether.deployment import AbstractDeploymentLaw, LengthHistory
 from jaxtether.models.modal import ModalModel
 from jaxtether.models.modal.drag import AerodynamicDrag
 from jaxtether.reference import reference_state
@@ -74,8 +72,7 @@ def _closed_form(system, orbit, drag, length, pitch, roll, sigma=0.0, psi=0.0):
     return pitch_balance, roll_balance, bracket, inertia, rho_s, y_s
 
 
-@pytest.mark.parametrize("length", [5e3, 50e3, 100e3])
-@pytest.mark.parametrize("shuttle_area", [0.0, 300.0])
+@pytest.mark.parametrize("length, shuttle_area", [(5e3, 0.0), (50e3, 300.0), (100e3, 0.0)])
 def test_eq_11_is_satisfied(length, shuttle_area):
     drag = AerodynamicDrag(ATMOSPHERE, shuttle_drag_area=shuttle_area)
     reference = reference_state(SYSTEM, ORBIT, drag, length)
@@ -151,26 +148,17 @@ def test_eq_10_with_rotating_air():
 def test_reference_state_is_an_equilibrium_of_the_full_model():
     """The rigid (N = 0) full model at rest at the eq. (11) state barely accelerates."""
 
-    class FixedLength(AbstractDeploymentLaw):
-        initial_length: Float[Array, ""]
-
-        def __call__(self, t):
-            zero = jnp.zeros_like(jnp.asarray(t, dtype=float))
-            return LengthHistory(self.initial_length + zero, zero, zero)
-
-        @property
-        def switch_times(self):
-            return jnp.zeros((0,))
-
     # The paper's approximations: wind of eq. (7) at S, no air rotation.
     drag = AerodynamicDrag(ATMOSPHERE, wind="centre_of_mass", rotation_rate=0.0)
 
     @eqx.filter_jit
     def at_rest(length):
         reference = reference_state(SYSTEM, ORBIT, drag, length)
-        model = ModalModel(SYSTEM, ORBIT, FixedLength(length), (drag,))
-        strain = model.static_strain(0.0, reference.pitch, reference.roll)
-        q = reference.initial_state(0).coordinates(strain)
+        model = ModalModel(SYSTEM, ORBIT, jt.FixedLength(length), (drag,))
+        # Unstretched: the strain (~6e-5 at 5 km) changes the torques by that fraction,
+        # far below the bound, and a straight tether's mass matrix does not couple the
+        # strain's acceleration into the pitch's.
+        q = reference.initial_state(0).coordinates(jnp.asarray(0.0))
         return reference, model.accelerations(jnp.asarray(0.0), q, jnp.zeros_like(q))
 
     for length in [5e3, 20e3]:

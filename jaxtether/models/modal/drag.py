@@ -26,7 +26,7 @@ FREE_MOLECULAR_DRAG_COEFFICIENT = 2.2
 """$C_d$ for the tether and a compact body in free-molecular flow (docs/drag.md, table).
 
 Cook (1965), "Satellite drag coefficients", Planet. Space Sci. 13, 929-946; the value
-Vallado (2013, section 8.6.2) recommends. Above ~100 km the mean free path (US Standard
+Vallado (2013, chapter 8) uses. Above ~100 km the mean free path (US Standard
 Atmosphere 1976) exceeds the 1 mm tether diameter by orders of magnitude.
 """
 

@@ -55,10 +55,12 @@ class TetherKinematics(eqx.Module):
     **Fields** (all components in the $(i_c, j_c, k_c)$ basis):
 
     - `node_positions`, `node_velocities`: tether material at the quadrature nodes,
-      shape `(nodes, 3)` (m, m/s). Velocities are inertial velocities relative to S
-      (orbital rotation included, eq. P5).
+      shape `(nodes, 3)` (m, m/s). Positions are relative to S; velocities are inertial
+      velocities relative to the attachment point A (orbital rotation included,
+      eq. P6). The velocity of A relative to S is $-P/m$ with $P$ the momentum sum of
+      eq. (P8); `kinetic_energy` accounts for it, and drag adds it back.
     - `node_masses`: $\\rho_c L w_k$ (kg).
-    - `subsatellite_position`, `subsatellite_velocity`: shape `(3,)`.
+    - `subsatellite_position`, `subsatellite_velocity`: shape `(3,)`, same frames.
     - `attachment_position`: the Shuttle attachment point A, shape `(3,)`.
     - `attachment_mass`: $m_a - \\rho_c L$ (kg).
     - `local_vertical`: $y_0$ in the tether basis, shape `(3,)`.
