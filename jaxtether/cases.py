@@ -19,6 +19,24 @@ PAPER_STATEMENTS = {
         "terminal phase; B1 builds up to about 100 m from Coriolis excitation, then "
         "decreases when the deployment rate is reduced"
     ),
+    "fig2b": (
+        "non-zero initial transverse vibrations lead to the superposition of high "
+        "frequency vibrations on the results of Fig. 2(a)"
+    ),
+    "fig2c": (
+        "significant librations and transverse deformations of the tether for large L "
+        "when aerodynamic drag is taken into account (plotted to a different scale)"
+    ),
+    "fig3": (
+        "out-of-plane motion during the combination deployment: the initial "
+        "disturbances decay, then the motion builds up in the terminal phase from the "
+        "aerodynamic forces"
+    ),
+    "fig4": (
+        "out-of-plane motion during exponential retrieval 100 km -> 4 km with drag: small "
+        "initial libration and vibrations increase during retrieval (roll axis to +-40 "
+        "deg, A1 to +-200 m, A2 to +-50 m)"
+    ),
 }
 """What the paper says of each case (results section and READING-NOTES.md)."""
 
@@ -38,7 +56,14 @@ def mission(name: str, num_modes: int | None = None) -> Mission:
     text = (importlib.resources.files("jaxtether") / "missions" / f"{name}.toml").read_text()
     loaded = loads_mission(text)
     if num_modes is not None:
-        loaded = with_overrides(loaded, {"system.num_modes": num_modes})
+        overrides = {"system.num_modes": num_modes}
+        # Initial amplitudes follow the number of modes: truncated, or padded with zeros.
+        for key in ("in_plane_m", "out_of_plane_m"):
+            amplitudes = list(loaded.table["initial_state"].get(key, []))
+            if amplitudes:
+                padded = (amplitudes + [0.0] * num_modes)[:num_modes]
+                overrides[f"initial_state.{key}"] = padded
+        loaded = with_overrides(loaded, overrides)
     return loaded
 
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 import tomli_w
 
+from ..constants import EARTH_EQUATORIAL_RADIUS
 from ..deployment import CombinationLaw, ExponentialLaw, FixedLength, UniformLaw
 from ..orbit import KeplerOrbit
 from ..state import TetherState
@@ -50,6 +51,7 @@ NUMBER = (int, float)
 # Defaults of [system] are the paper's Shuttle/subsatellite preset.
 _PRESET = TetherSystem.shuttle_subsatellite()
 LAW_TYPES = ("uniform", "exponential", "combination", "fixed")
+ATMOSPHERES = ("none", "exponential", "exponential_fit", "table")
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "system": {
@@ -79,7 +81,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "orbit": {
         "perigee_altitude_km": Key(
-            NUMBER, required=True, check=lambda h: 80 <= h <= 40000, allowed="80 .. 40000 km"
+            NUMBER,
+            check=lambda h: 80 <= h <= 40000,
+            allowed="80 .. 40000 km",
+            doc="perigee above the equatorial radius",
+        ),
+        "altitude_km": Key(
+            NUMBER,
+            check=lambda h: 80 <= h <= 40000,
+            allowed="80 .. 40000 km",
+            doc="semi-major axis minus the equatorial radius",
         ),
         "eccentricity": Key(
             NUMBER, default=0.0, check=lambda e: 0 <= e < 0.9, allowed="0 <= e < 0.9"
@@ -103,8 +114,40 @@ SCHEMA: dict[str, dict[str, Key]] = {
             NUMBER, check=lambda c: c != 0 and abs(c) < 1.0, allowed="nonzero, |c| < 1 1/s"
         ),
         "final_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+        "orbits_to_final": Key(
+            NUMBER, check=_positive, allowed="> 0", doc="eq. (14): sets rate_per_s"
+        ),
         "first_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
         "second_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+    },
+    "atmosphere": {
+        "model": Key(
+            str,
+            default="none",
+            check=lambda s: s in ATMOSPHERES,
+            allowed=" | ".join(ATMOSPHERES),
+        ),
+        "reference_density_kg_per_m3": Key(NUMBER, check=_positive, allowed="> 0"),
+        "scale_height_km": Key(NUMBER, check=_positive, allowed="> 0"),
+        "reference_altitude_km": Key(NUMBER, check=math.isfinite, allowed="finite"),
+        "fit_lower_altitude_km": Key(
+            NUMBER, default=120.0, check=lambda h: 0 <= h < 1000, allowed="0 .. 1000 km"
+        ),
+        "fit_upper_altitude_km": Key(
+            NUMBER, default=140.0, check=lambda h: 0 < h <= 1000, allowed="0 .. 1000 km"
+        ),
+        "density_scale": Key(NUMBER, default=1.0, check=_nonnegative, allowed=">= 0"),
+        "tether_drag_coefficient": Key(NUMBER, default=2.2, check=_nonnegative, allowed=">= 0"),
+        "subsatellite_drag_coefficient": Key(
+            NUMBER, default=2.2, check=_nonnegative, allowed=">= 0"
+        ),
+        "rotating": Key(bool, default=True, doc="air co-rotates with the Earth"),
+        "wind": Key(
+            str,
+            default="exact",
+            check=lambda s: s in ("exact", "centre_of_mass"),
+            allowed="exact | centre_of_mass",
+        ),
     },
     "initial_state": {
         "pitch_deg": Key(
@@ -120,6 +163,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default="static",
             check=lambda s: s == "static" or (not isinstance(s, str) and abs(s) < 0.1),
             allowed="'static' or a number with |strain| < 0.1",
+        ),
+        "start_at_reference": Key(
+            bool,
+            default=False,
+            doc="add the drag equilibrium pitch (eqs. 10-11) at the initial length to pitch_deg",
         ),
         "in_plane_m": Key(list, default=[], allowed="a list of N numbers (B_n, m)"),
         "out_of_plane_m": Key(list, default=[], allowed="a list of N numbers (A_n, m)"),
@@ -237,9 +285,18 @@ def validate(raw: dict) -> dict:
 
 def _check_consistency(mission: dict) -> None:
     law = mission["law"]
+    orbit = mission["orbit"]
+    if ("perigee_altitude_km" in orbit) == ("altitude_km" in orbit):
+        raise MissionError(
+            "orbit.perigee_altitude_km: give exactly one of orbit.perigee_altitude_km or "
+            "orbit.altitude_km (semi-major axis minus the equatorial radius)"
+        )
+    rate = "orbits_to_final" if "orbits_to_final" in mission["law"] else "rate_per_s"
+    if "orbits_to_final" in mission["law"] and "rate_per_s" in mission["law"]:
+        raise MissionError("law.orbits_to_final: give rate_per_s or orbits_to_final, not both")
     needs = {
-        "uniform": ("rate_per_s", "final_length_km"),
-        "exponential": ("rate_per_s", "final_length_km"),
+        "uniform": (rate, "final_length_km"),
+        "exponential": (rate, "final_length_km"),
         "combination": ("rate_per_s", "first_switch_length_km", "second_switch_length_km"),
         "fixed": (),
     }[law["type"]]
@@ -250,6 +307,15 @@ def _check_consistency(mission: dict) -> None:
     if extra:
         uses = ", ".join(("initial_length_km", *needs))
         raise MissionError(f"law.{extra[0]}: not used by a {law['type']} law (it uses {uses})")
+    atmosphere = mission["atmosphere"]
+    if atmosphere["model"] == "exponential":
+        for name in ("reference_density_kg_per_m3", "scale_height_km", "reference_altitude_km"):
+            if name not in atmosphere:
+                raise MissionError(f"atmosphere.{name}: missing; an exponential model needs it")
+    if atmosphere["fit_upper_altitude_km"] <= atmosphere["fit_lower_altitude_km"]:
+        raise MissionError(
+            "atmosphere.fit_upper_altitude_km: must exceed atmosphere.fit_lower_altitude_km"
+        )
     simulation = mission["simulation"]
     if ("orbits" in simulation) == ("duration_s" in simulation):
         raise MissionError(
@@ -277,6 +343,7 @@ class Mission:
     orbit: KeplerOrbit
     law: object
     initial_state: TetherState
+    forces: tuple = ()
 
     @property
     def simulation(self) -> dict:
@@ -295,6 +362,7 @@ class Mission:
             atol=simulation["atol"],
             max_steps=simulation["max_steps"],
             equations=simulation["equations"],
+            forces=self.forces,
         )
         if "orbits" in simulation:
             options["orbits"] = float(simulation["orbits"])
@@ -317,13 +385,21 @@ def _build(table: dict) -> Mission:
             tension_only=system_table["tension_only"],
         )
         orbit_table = table["orbit"]
-        orbit = KeplerOrbit.from_perigee_altitude(
-            orbit_table["perigee_altitude_km"] * 1e3,
-            orbit_table["eccentricity"],
+        angles = dict(
             inclination=np.deg2rad(orbit_table["inclination_deg"]),
             argument_of_perigee=np.deg2rad(orbit_table["argument_of_perigee_deg"]),
             initial_true_anomaly=np.deg2rad(orbit_table["initial_true_anomaly_deg"]),
         )
+        if "altitude_km" in orbit_table:
+            orbit = KeplerOrbit(
+                EARTH_EQUATORIAL_RADIUS + orbit_table["altitude_km"] * 1e3,
+                orbit_table["eccentricity"],
+                **angles,
+            )
+        else:
+            orbit = KeplerOrbit.from_perigee_altitude(
+                orbit_table["perigee_altitude_km"] * 1e3, orbit_table["eccentricity"], **angles
+            )
     except ValueError as error:
         raise MissionError(f"system/orbit: {error}") from error
     law_table = table["law"]
@@ -341,15 +417,32 @@ def _build(table: dict) -> Mission:
             )
         else:
             family = UniformLaw if kind == "uniform" else ExponentialLaw
-            law = family(initial, law_table["rate_per_s"], law_table["final_length_km"] * 1e3)
+            final = law_table["final_length_km"] * 1e3
+            if "orbits_to_final" in law_table:
+                law = family.from_orbits(
+                    initial, final, law_table["orbits_to_final"], orbit.mean_motion
+                )
+            else:
+                law = family(initial, law_table["rate_per_s"], final)
     except ValueError as error:
         raise MissionError(f"law: {error}") from error
     state_table = table["initial_state"]
     modes = system.num_modes
     strain = state_table["strain"]
+    forces = _forces(table["atmosphere"])
+    pitch = np.deg2rad(state_table["pitch_deg"])
+    if state_table["start_at_reference"]:
+        if not forces:
+            raise MissionError(
+                "initial_state.start_at_reference: needs drag ([atmosphere] model other "
+                "than 'none'); without drag the reference is the local vertical"
+            )
+        from ..reference import reference_state
+
+        pitch = pitch + float(reference_state(system, orbit, forces[0], initial).pitch)
     initial_state = TetherState(
         modes,
-        pitch=np.deg2rad(state_table["pitch_deg"]),
+        pitch=pitch,
         roll=np.deg2rad(state_table["roll_deg"]),
         pitch_rate=np.deg2rad(state_table["pitch_rate_deg_per_s"]),
         roll_rate=np.deg2rad(state_table["roll_rate_deg_per_s"]),
@@ -357,7 +450,47 @@ def _build(table: dict) -> Mission:
         in_plane=state_table["in_plane_m"] or None,
         out_of_plane=state_table["out_of_plane_m"] or None,
     )
-    return Mission(table, system, orbit, law, initial_state)
+    return Mission(table, system, orbit, law, initial_state, forces)
+
+
+def _forces(atmosphere_table: dict) -> tuple:
+    """The drag force of the [atmosphere] section, or none."""
+    from ..atmosphere import (
+        ExponentialAtmosphere,
+        PiecewiseExponentialAtmosphere,
+        ScaledAtmosphere,
+        fit_exponential,
+    )
+    from ..constants import EARTH_ROTATION_RATE
+    from ..models.modal.drag import AerodynamicDrag
+
+    model = atmosphere_table["model"]
+    if model == "none":
+        return ()
+    if model == "table":
+        atmosphere = PiecewiseExponentialAtmosphere.standard()
+    elif model == "exponential_fit":
+        atmosphere = fit_exponential(
+            PiecewiseExponentialAtmosphere.standard(),
+            atmosphere_table["fit_lower_altitude_km"] * 1e3,
+            atmosphere_table["fit_upper_altitude_km"] * 1e3,
+        )
+    else:
+        atmosphere = ExponentialAtmosphere(
+            atmosphere_table["reference_density_kg_per_m3"],
+            atmosphere_table["scale_height_km"] * 1e3,
+            atmosphere_table["reference_altitude_km"] * 1e3,
+        )
+    if atmosphere_table["density_scale"] != 1.0:
+        atmosphere = ScaledAtmosphere(atmosphere, atmosphere_table["density_scale"])
+    drag = AerodynamicDrag(
+        atmosphere,
+        tether_drag_coefficient=atmosphere_table["tether_drag_coefficient"],
+        subsatellite_drag_coefficient=atmosphere_table["subsatellite_drag_coefficient"],
+        rotation_rate=EARTH_ROTATION_RATE if atmosphere_table["rotating"] else 0.0,
+        wind=atmosphere_table["wind"],
+    )
+    return (drag,)
 
 
 def loads_mission(text: str) -> Mission:
