@@ -21,7 +21,9 @@ plugins:
 nav:
   - Home: index.md
   - Physics: physics.md
+  - Reproducing the paper: reproduction.md
   - Closed-form degenerate case: analytic.md
+  - Aerodynamic drag: drag.md
   - Mission files: missions.md
   - Benchmarks: benchmarks.md
   - API: api.md
