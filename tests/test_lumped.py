@@ -1,8 +1,9 @@
 """The lumped-mass (bead) model: conservation, convergence, and the modal cross-check.
 
-docs/validation.md explains the model (eqs. V1-V15) and every tolerance used here.
+docs/validation.md explains the model (eqs. V1-V16) and the numbers quoted here.
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -36,13 +37,17 @@ def _inertial(positions, rates, t):
 
 
 def _perturbed_chain(model, t, count, seed):
-    """A chain at time `t` with `count` beads out, moved off equilibrium at random."""
-    base = equilibrium_state(model, t - 1.0)
+    """A chain at time `t` with `count` beads out: along the vertical, stretched by 1e-4,
+    then moved at random by ~10 m and ~1 m/s (the maps need no equilibrium)."""
+    length = model.law(t).length
+    nodes = jnp.arange(model.num_nodes)
+    active = (nodes <= count)[:, None]
+    heights = -(1.0 + 1e-4) * (length - nodes.astype(float) * model.segment_length)
+    base = jnp.zeros((model.num_nodes, 3)).at[:, 1].set(heights)
     key_position, key_rate = jax.random.split(jax.random.PRNGKey(seed))
-    active = (jnp.arange(model.num_nodes) <= count)[:, None]
     shape = (model.num_nodes, 3)
-    positions = base.positions + jnp.where(active, 10.0 * jax.random.normal(key_position, shape), 0)
-    rates = base.velocities + jnp.where(active, jax.random.normal(key_rate, shape), 0.0)
+    positions = jnp.where(active, base + 10.0 * jax.random.normal(key_position, shape), 0.0)
+    rates = jnp.where(active, jax.random.normal(key_rate, shape), 0.0)
     return positions, rates
 
 
@@ -217,12 +222,14 @@ def test_string_and_axial_frequencies_converge(convergence):
 def test_rigid_frequencies_match_continuum(convergence):
     table, out_of_plane, axial = convergence
     finest = table[16]
-    # Roll and the first (end-mass) axial mode hardly depend on the discretisation: within
-    # 1e-4 of the continuum (what is left is the stretch, ignored by the reference).
-    assert finest["roll"][0] == pytest.approx(out_of_plane[0], rel=1e-4)
+    # Roll and the first (end-mass) axial mode hardly depend on the discretisation. Roll
+    # matches (V14) within 1e-5 (measured 5e-7); axial 1 the rod (V15) within 1e-4
+    # (measured 5.5e-5: the reference ignores the static stretch and tension, 1e-4).
+    assert finest["roll"][0] == pytest.approx(out_of_plane[0], rel=1e-5)
     assert finest["axial"][0] == pytest.approx(axial[0], rel=1e-4)
-    # Pitch: sqrt(3) Omega for a rigid dumbbell (reading notes); elasticity and the
-    # tether's own mass shift it by 0.14 % here, well inside 0.5 %.
+    # Pitch: sqrt(3) Omega for a rigid dumbbell in a linear gravity gradient (reading
+    # notes); the exact field's next term, of order L / R0 = 1.5e-3, raises it by 0.14 %
+    # here: within 0.5 %.
     assert finest["pitch"][0] == pytest.approx(np.sqrt(3.0) * OMEGA, rel=5e-3)
 
 
@@ -278,3 +285,46 @@ def test_schedule_counts_beads():
     # found by bisection to round-off.
     np.testing.assert_allclose(lengths, (counts[:-1] + 2) * 5e3, rtol=1e-12)
     assert np.all(np.diff(counts) == 1) and counts[0] == 0 and max_beads == counts[-1]
+
+
+def test_drag_on_vertical_chain_matches_integral():
+    from jaxtether.atmosphere import PiecewiseExponentialAtmosphere
+    from jaxtether.models.modal.drag import AerodynamicDrag
+
+    atmosphere = PiecewiseExponentialAtmosphere.standard()
+    # Non-rotating air and no subsatellite drag: a chain at rest in the orbital frame
+    # then meets the air at (R0 + y) Omega along z0 at height y, and its total drag is
+    # -(1/2) Cd d_c int rho V^2 dy along the tether (paper eq. 8a, cross-flow).
+    drag = AerodynamicDrag(atmosphere, rotation_rate=0.0, subsatellite_drag_coefficient=0.0)
+    length = 10e3
+    omega = ORBIT.mean_motion * jnp.array([1.0, 0.0, 0.0])
+    errors = []
+    for segments in (4, 8):
+        # The drag-free equilibrium (shapes shared with the convergence study) places
+        # the chain; only the drag forces are evaluated (compiled: eagerly, the geodetic
+        # altitude iterations dispatch op by op and cost tens of seconds).
+        plain = LumpedModel(SYSTEM, ORBIT, jt.FixedLength(length), length / segments, segments - 1)
+        state = equilibrium_state(plain)
+        model = eqx.tree_at(lambda m: m.drag, plain, drag, is_leaf=lambda x: x is None)
+        shuttle, shuttle_rate = model.shuttle(0.0, state.y, state.num_released)
+        forces, on_shuttle = eqx.filter_jit(type(model).drag_forces)(
+            model,
+            jnp.asarray(0.0),
+            state.positions,
+            state.velocities + jnp.cross(omega, state.positions),
+            shuttle,
+            shuttle_rate + jnp.cross(omega, shuttle),
+            state.num_released,
+        )
+        total = np.asarray(jnp.sum(forces, axis=0) + on_shuttle)
+        heights = np.linspace(float(shuttle[1]), float(state.positions[0, 1]), 20001)
+        density = np.asarray(atmosphere.density_at_altitude(jnp.asarray(220e3 + heights)))
+        speed = (float(ORBIT.semi_major_axis) + heights) * float(ORBIT.mean_motion)
+        integrand = density * speed**2
+        integral = np.sum(0.5 * (integrand[1:] + integrand[:-1]) * -np.diff(heights))
+        reference = -0.5 * 2.2 * float(SYSTEM.tether_diameter) * integral
+        # Only along-track force; the midpoint rule per segment converges at second order:
+        # ratio above 3, and within 0.1 % at 8 segments.
+        assert abs(total[0]) + abs(total[1]) < 1e-9 * abs(reference)
+        errors.append(abs(total[2] / reference - 1.0))
+    assert errors[0] / errors[1] > 3.0 and errors[1] < 1e-3, errors

@@ -70,6 +70,8 @@ class LumpedModel(eqx.Module):
     - `material_damping`: $c$ in $T = EA\\,e + c\\,\\dot e$ (N s), Kelvin-Voigt
       damping of each segment's strain $e$; 0 for none.
     - `max_beads`: $K$, beads that the state can hold (static: it fixes shapes).
+    - `drag`: `None`, or a `jaxtether.models.modal.drag.AerodynamicDrag`, whose
+      atmosphere, coefficients, air rotation and wind option the chain uses (eq. V16).
     """
 
     system: TetherSystem
@@ -78,6 +80,7 @@ class LumpedModel(eqx.Module):
     segment_length: Float[Array, ""]
     material_damping: Float[Array, ""]
     max_beads: int = eqx.field(static=True)
+    drag: eqx.Module | None = None
 
     def __init__(
         self,
@@ -87,6 +90,7 @@ class LumpedModel(eqx.Module):
         segment_length: ArrayLike,
         max_beads: int,
         material_damping: ArrayLike = 0.0,
+        drag: eqx.Module | None = None,
     ):
         self.system = system
         self.orbit = orbit
@@ -96,6 +100,7 @@ class LumpedModel(eqx.Module):
         if not isinstance(max_beads, (int, np.integer)) or max_beads < 0:
             raise ValueError(f"max_beads = {max_beads!r}; give a whole number of beads >= 0.")
         self.max_beads = int(max_beads)
+        self.drag = drag
 
     def __check_init__(self):
         _validation.require_positive("segment_length", self.segment_length, "m")
@@ -156,6 +161,80 @@ class LumpedModel(eqx.Module):
             jnp.array([True]),
         )
         return tensions, reel_tension[0]
+
+    def drag_forces(self, t, positions, inertial, shuttle_position, shuttle_velocity, n):
+        """Aerodynamic forces (N) on the nodes and on the Shuttle lump, eq. (V16).
+
+        Each segment (and the reel segment) takes the cross-flow drag of paper eq. (8a)
+        at its midpoint, $F = -\\tfrac12 C_{d,c}\\rho\\,d_c\\,|d|\\,|V_n|\\,V_n$, with $V_n$
+        the wind normal to its chord (or, with `tether_force="wind"`, along the whole
+        wind), shared equally by its end nodes; the reel segment's half at A and the
+        Shuttle's own drag go to the Shuttle lump. The subsatellite takes
+        $-\\tfrac12 C_{d,b} A_b \\rho |V| V$ (paper eq. 6a). Winds and densities come from
+        `relative_wind` and the atmosphere of the modal drag model, so both models see
+        the same air. `inertial` are inertial velocities relative to S.
+        """
+        from ..modal.drag import orbital_to_inertial, relative_wind
+
+        drag = self.drag
+        system = self.system
+        orbit = self.orbit.state(t)
+        inclination = self.orbit.inclination
+        perigee = self.orbit.argument_of_perigee
+        nodes = jnp.arange(self.max_beads)
+        active = jnp.concatenate([nodes < n, jnp.array([True])])
+        starts = jnp.concatenate([positions[:-1], positions[n][None]])
+        ends = jnp.concatenate([positions[1:], shuttle_position[None]])
+        start_velocity = jnp.concatenate([inertial[:-1], inertial[n][None]])
+        end_velocity = jnp.concatenate([inertial[1:], shuttle_velocity[None]])
+        points = jnp.concatenate([0.5 * (starts + ends), positions[:1], shuttle_position[None]])
+        velocities = jnp.concatenate(
+            [0.5 * (start_velocity + end_velocity), inertial[:1], shuttle_velocity[None]]
+        )
+        winds = relative_wind(
+            orbit,
+            inclination,
+            perigee,
+            points,
+            velocities,
+            drag.rotation_rate,
+            centre_of_mass_only=drag.wind == "centre_of_mass",
+        )
+        rotation = orbital_to_inertial(orbit.true_anomaly + perigee, inclination)
+        absolute = (points + orbit.radius * _LOCAL_VERTICAL) @ rotation.T
+        densities = drag.atmosphere.density(absolute, t)
+
+        chords = ends - starts
+        lengths = _safe_norm(chords, active)
+        tangents = chords / lengths[:, None]
+        segment_winds = winds[:-2]
+        normal = segment_winds - jnp.sum(segment_winds * tangents, -1, keepdims=True) * tangents
+        normal_speed = jnp.sqrt(jnp.sum(normal**2, axis=-1) + 1e-300)
+        pushed = normal if drag.tether_force == "crossflow" else segment_winds
+        segment_forces = (
+            -0.5
+            * drag.tether_drag_coefficient
+            * densities[:-2, None]
+            * system.tether_diameter
+            * (lengths * normal_speed)[:, None]
+            * pushed
+        )
+        segment_forces = jnp.where(active[:, None], segment_forces, 0.0)
+        half = 0.5 * segment_forces
+
+        def body(coefficient, area, index):
+            wind = winds[index]
+            speed = jnp.sqrt(jnp.sum(wind**2) + 1e-300)
+            return -0.5 * coefficient * area * densities[index] * speed * wind
+
+        forces = jnp.zeros_like(positions)
+        forces = forces.at[:-1].add(half[:-1]).at[1:].add(half[:-1])
+        forces = forces.at[n].add(half[-1])
+        forces = forces.at[0].add(
+            body(drag.subsatellite_drag_coefficient, system.subsatellite_drag_area, -2)
+        )
+        on_shuttle = half[-1] + body(drag.shuttle_drag_coefficient, drag.shuttle_drag_area, -1)
+        return forces, on_shuttle
 
     def vector_field(self, t, y, num_released: Int[Array, ""]):
         """diffrax vector field $d(R, W)/dt$ at `t` (s) with `num_released` beads out.
@@ -219,8 +298,19 @@ class LumpedModel(eqx.Module):
         mu = self.orbit.gravitational_parameter
         gravity = relative_gravity(positions, radius, mu)
         shuttle_gravity = relative_gravity(shuttle_position, radius, mu)
-        net_gravity = jnp.where(active, masses, 0.0) @ gravity + shuttle_mass * shuttle_gravity
-        uniform = -net_gravity / system.total_mass
+        net_force = jnp.where(active, masses, 0.0) @ gravity + shuttle_mass * shuttle_gravity
+        if self.drag is not None:
+            # Drag enters F_k, and its total (with the Shuttle's share) the uniform term:
+            # the centre of mass stays Keplerian, as in the modal drag model.
+            inertial = velocities + jnp.cross(angular_velocity, positions)
+            shuttle_inertial = shuttle_rate + jnp.cross(angular_velocity, shuttle_position)
+            drag, on_shuttle = self.drag_forces(
+                t, positions, inertial, shuttle_position, shuttle_inertial, num_released
+            )
+            drag = jnp.where(active[:, None], drag, 0.0)
+            forces = forces + drag
+            net_force = net_force + jnp.sum(drag, axis=0) + on_shuttle
+        uniform = -net_force / system.total_mass
 
         safe_masses = jnp.where(active, masses, 1.0)
         inertial_acceleration = gravity + forces / safe_masses[:, None] + uniform

@@ -48,9 +48,9 @@ class LumpedState(eqx.Module):
         return self.positions, self.velocities
 
 
-def _model_at(system, orbit, law, segment_length, duration, material_damping):
+def _model_at(system, orbit, law, segment_length, duration, material_damping, drag):
     _, _, max_beads = reel.release_schedule(law, segment_length, duration)
-    return LumpedModel(system, orbit, law, segment_length, max_beads, material_damping)
+    return LumpedModel(system, orbit, law, segment_length, max_beads, material_damping, drag)
 
 
 def _pay_out_rates(model: LumpedModel, t, positions, num_released):
@@ -323,6 +323,7 @@ def simulate_lumped(
     orbits: float | None = None,
     num_saves: int = 1000,
     material_damping: float = 0.0,
+    drag: eqx.Module | None = None,
     solver: diffrax.AbstractSolver | None = None,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
@@ -340,6 +341,7 @@ def simulate_lumped(
     - `segment_length`: $\\ell$ (m); the number of beads grows as $L/\\ell$ (eq. V1).
     - `duration` (s) or `orbits`: exactly one.
     - `material_damping`: Kelvin-Voigt coefficient $c$ (N s).
+    - `drag`: `None` or the modal model's `AerodynamicDrag` (eq. V16).
     - `solver`, `rtol`, `atol`, `max_steps`: diffrax options (per interval);
       default `Tsit5`, chosen by measurement (docs/validation.md).
 
@@ -358,7 +360,7 @@ def simulate_lumped(
         raise ValueError(f"segment_length = {segment_length} m; give a positive length.")
     if num_saves < 2:
         raise ValueError(f"num_saves = {num_saves}; save at least 2 points.")
-    model = _model_at(system, orbit, law, segment_length, duration, material_damping)
+    model = _model_at(system, orbit, law, segment_length, duration, material_damping, drag)
     if initial_state is None:
         initial_state = equilibrium_state(model)
     elif isinstance(initial_state, TetherState):
