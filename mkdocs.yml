@@ -24,6 +24,9 @@ nav:
   - Reproducing the paper: reproduction.md
   - Closed-form degenerate case: analytic.md
   - Aerodynamic drag: drag.md
+  - Lumped-mass cross-check: validation.md
+  - Deployment-law optimisation: optimisation.md
+  - Monte Carlo: montecarlo.md
   - Mission files: missions.md
   - Benchmarks: benchmarks.md
   - API: api.md
