@@ -37,3 +37,19 @@ def require_nonnegative(name: str, value, unit: str = "") -> None:
     array = concrete(value)
     if array is not None and not np.all(array >= 0):
         raise ValueError(f"{name} = {array} {unit}".rstrip() + f"; {name} must be >= 0.")
+
+
+def describe(instance, units: dict[str, str]) -> str:
+    """`Name(field=value unit, ...)` for concrete fields; arrays by shape when traced."""
+    parts = []
+    for name, unit in units.items():
+        value = getattr(instance, name)
+        array = concrete(value)
+        if array is None:
+            text = f"traced{tuple(value.shape)}"
+        elif array.ndim == 0:
+            text = f"{float(array):.6g}"
+        else:
+            text = np.array2string(array, precision=4, separator=", ")
+        parts.append(f"{name}={text}" + (f" {unit}" if unit else ""))
+    return f"{type(instance).__name__}({', '.join(parts)})"

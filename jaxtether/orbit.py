@@ -146,6 +146,18 @@ class KeplerOrbit(eqx.Module):
                     "semi_major_axis or lower eccentricity."
                 )
 
+    def __repr__(self):
+        return _validation.describe(
+            self,
+            {
+                "semi_major_axis": "m",
+                "eccentricity": "",
+                "inclination": "rad",
+                "argument_of_perigee": "rad",
+                "initial_true_anomaly": "rad",
+            },
+        )
+
     @classmethod
     def circular(cls, altitude: ArrayLike, inclination: ArrayLike = 0.0, **kwargs):
         """Circular orbit at `altitude` (m) above the equatorial radius."""

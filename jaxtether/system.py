@@ -86,6 +86,20 @@ class TetherSystem(eqx.Module):
             "subsatellite_drag_area", self.subsatellite_drag_area, "m^2"
         )
 
+    def __repr__(self):
+        text = _validation.describe(
+            self,
+            {
+                "shuttle_mass": "kg",
+                "subsatellite_mass": "kg",
+                "line_density": "kg/m",
+                "axial_stiffness": "N",
+                "tether_diameter": "m",
+                "subsatellite_drag_area": "m^2",
+            },
+        )
+        return text[:-1] + f", num_modes={self.num_modes}, tension_only={self.tension_only})"
+
     @property
     def total_mass(self) -> Float[Array, ""]:
         """$m = m_a + m_b$ (kg), constant during deployment."""

@@ -123,3 +123,10 @@ def test_dataframe_columns_carry_units(short_result):
     for column in ("pitch_deg", "B1_m", "A2_m", "tension_shuttle_N", "length_m"):
         assert column in frame.columns
     np.testing.assert_array_equal(frame["B2_m"].to_numpy(), np.asarray(short_result.in_plane[:, 1]))
+
+
+def test_reprs_show_units():
+    # A user printing an object sees the physical parameters with their units.
+    assert "subsatellite_mass=150 kg" in repr(jt.TetherSystem.shuttle_subsatellite())
+    assert "rate=0.0005 1/s" in repr(jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3))
+    assert "semi_major_axis=6.59814e+06 m" in repr(jt.KeplerOrbit.circular(220e3))

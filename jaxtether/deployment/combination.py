@@ -83,6 +83,15 @@ class CombinationLaw(AbstractDeploymentLaw):
                     f"initial_length = {li} m, L1 = {l1} m, L2 = {l2} m."
                 )
 
+    def __repr__(self):
+        units = {
+            "initial_length": "m",
+            "rate": "1/s",
+            "first_switch_length": "m",
+            "second_switch_length": "m",
+        }
+        return _validation.describe(self, units)
+
     @property
     def switch_times(self) -> Float[Array, " 2"]:
         c = self.rate

@@ -3,6 +3,7 @@
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
+from .. import _validation
 from ._checks import check_rate_and_lengths
 from .base import AbstractDeploymentLaw, LengthHistory
 
@@ -30,6 +31,10 @@ class ExponentialLaw(AbstractDeploymentLaw):
 
     def __check_init__(self):
         check_rate_and_lengths(self.rate, self.initial_length, self.final_length)
+
+    def __repr__(self):
+        units = {"initial_length": "m", "rate": "1/s", "final_length": "m"}
+        return _validation.describe(self, units)
 
     @classmethod
     def from_orbits(

@@ -23,6 +23,9 @@ class FixedLength(AbstractDeploymentLaw):
     def __check_init__(self):
         _validation.require_positive("initial_length", self.initial_length, "m")
 
+    def __repr__(self):
+        return _validation.describe(self, {"initial_length": "m"})
+
     @property
     def switch_times(self) -> Float[Array, " 0"]:
         return jnp.zeros((0,))
