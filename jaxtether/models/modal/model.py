@@ -17,6 +17,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ...deployment import AbstractDeploymentLaw
 from ...orbit import KeplerOrbit
 from ...system import TetherSystem
+from .fast import fast_accelerations
 from .forces import AbstractGeneralisedForce, ForceContext
 from .lagrangian import Prescribed, kinematics, lagrangian, local_strain, split_coordinates
 from .quadrature import end_slopes
@@ -109,7 +110,17 @@ class ModalModel(eqx.Module):
         return total
 
     def accelerations(self, t, q, qdot) -> Float[Array, " coordinates"]:
-        """$\\ddot q$ from Lagrange's equations, eq. (P12)."""
+        """$\\ddot q$ from Lagrange's equations (P12), by the closed-form path (`fast.py`).
+
+        `reference_accelerations` evaluates the same equations by automatic
+        differentiation of the Lagrangian; `tests/test_fast_rhs.py` holds the two equal to
+        1e-12 relative (measured 2e-15), and the closed form is 3-8x cheaper
+        (`benchmarks/rhs_speed.py`).
+        """
+        return fast_accelerations(self, t, q, qdot)
+
+    def reference_accelerations(self, t, q, qdot) -> Float[Array, " coordinates"]:
+        """$\\ddot q$ from Lagrange's equations (P12) by automatic differentiation of (P11)."""
         values, rates = self.prescribed(t)
         system = self.system
 

@@ -1,0 +1,346 @@
+"""Closed-form right-hand side of the modal model's equations of motion (eq. P12).
+
+`ModalModel.accelerations` obtains (P12) by nested automatic differentiation of the
+Lagrangian (P11); it is the reference. This module evaluates the same equations with the
+derivatives written out by hand, which removes the nested `jacfwd` of a gradient (the
+mass matrix) and lets the sums along the tether share one pass over the nodes.
+
+**The structure that is used** (docs/physics.md, eqs. P4-P9). Every point of the system
+(the tether's Gauss-Legendre nodes, the subsatellite as a node at $\\xi = 1$ where the
+modes vanish, and the attachment point A) has a position $r_k$ relative to A with tether
+basis components $(u, s, v)$, $s = \\xi L (1 + \\epsilon)$, that depend on $\\epsilon$,
+$A_n$, $B_n$ only, and an inertial velocity (P5-P6) that is affine in $\\dot q$,
+
+$$ W_k = J_k \\dot q + w_{0,k}, \\qquad
+J_k = \\big[\\,a_k,\\ (s, -u, 0),\\ (0, \\xi L, 0),\\ \\phi_n e_i,\\ \\phi_n e_k\\,\\big], $$
+
+with $a_k = (v\\sin\\gamma, -v\\cos\\gamma, s\\cos\\gamma - u\\sin\\gamma)$ and
+$w_{0,k} = \\dot\\theta a_k + (\\dot\\xi u', \\dot L(1+\\epsilon), \\dot\\xi v')$: the frame
+rotation $\\dot\\theta x_0 \\times r$ has the same lever arm as the pitch rate, and nothing
+depends on the pitch $\\alpha$ itself. With $\\Pi = \\sum m_k W_k$ and
+$D_k = W_k - \\Pi / m$, the kinetic energy (P8) gives
+
+- $\\partial T / \\partial \\dot q = \\sum_k m_k J_k^T D_k$ and
+  $M = \\sum_k m_k J_k^T J_k - P^T P / m$ with $P = \\sum_k m_k J_k$;
+- $\\partial T / \\partial q = \\sum_k m_k D_k \\cdot \\partial W_k / \\partial q$;
+- the momentum drift $d/dt(\\partial T / \\partial \\dot q)$ at $\\ddot q = 0$, through $q$
+  and through the prescribed $L, \\dot L, \\dot\\theta$ (the node masses $\\rho_c L w_k$ change
+  at $\\dot m_k = m_k \\dot L / L$), is $\\sum_k J_k^T E_k + \\sum_k m_k \\dot J_k^T D_k$ with
+  $E_k = \\dot m_k D_k + m_k (\\dot W_k - \\dot\\Pi / m)$.
+
+The potentials (P9), (P10) are differentiated in closed form the same way; their values
+are those of `lagrangian.py` exactly (same inverse-square remainder, same local strain).
+
+**The solve.** The modal blocks of $M$ are constant matrices times $\\rho_c L$:
+$M_{AA} = M_{BB} = \\rho_c L (G - (\\rho_c L / m) g g^T)$ with the quadrature Gram matrix
+$G = \\Phi^T \\mathrm{diag}(w) \\Phi$ ($\\approx I$) and $g = \\Phi^T w$, and $M_{AB} = 0$. Their
+inverse is precomputed up to a rank-one (Sherman-Morrison) term, so eliminating the modes
+leaves a $3 \\times 3$ Schur complement for $(\\alpha, \\gamma, \\epsilon)$, solved in closed
+form. Every step is $O(N \\cdot \\text{nodes}) = O(N^2)$.
+"""
+
+import functools
+
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .lagrangian import split_coordinates
+from .quadrature import modal_quadrature
+
+
+@functools.cache
+def _constants(num_modes: int, num_points: int) -> dict[str, np.ndarray]:
+    """Per-$N$ constant arrays, as NumPy float64 (folded into the compiled program).
+
+    The node arrays are augmented by one row for the subsatellite at $\\xi = 1$
+    (mode shapes zero there, eq. P4; unit tether weight zero).
+    """
+    nodes, weights, shapes, slopes = modal_quadrature(num_modes, num_points)
+    zero_row = np.zeros((1, num_modes))
+    shapes_all = np.vstack([shapes, zero_row])
+    slopes_all = np.vstack([slopes, zero_row])
+    constants = dict(
+        nodes=np.append(nodes, 1.0),
+        weights=np.append(weights, 0.0),
+        tip=np.append(np.zeros_like(nodes), 1.0),
+        # One matrix for all interpolations (shapes and slopes at once) and, transposed,
+        # for all projections back onto the modes: one product each way per evaluation.
+        modal=np.vstack([shapes_all, slopes_all]),
+    )
+    if num_modes:
+        gram = shapes.T @ (weights[:, None] * shapes)
+        moment = shapes.T @ weights
+        gram_inverse = np.linalg.inv(gram)
+        projected = gram_inverse @ moment
+        constants.update(
+            moment=moment,
+            gram_inverse=gram_inverse,
+            projected=projected,
+            moment_projected=np.asarray(moment @ projected),
+            outer_projected=np.outer(projected, projected),
+        )
+    return constants
+
+
+def _inverse_distance_slope(z):
+    """$g'(z) = \\tfrac12 (1 - (1 + z)^{-3/2})$ of eq. (P9), without cancellation.
+
+    With $r = \\sqrt{1 + z}$: $r^3 - 1 = (r - 1)(r^2 + r + 1)$ and $r - 1 = z / (r + 1)$.
+    """
+    root = jnp.sqrt(1.0 + z)
+    return 0.5 * z * (2.0 + z + root) / ((root + 1.0) * root**3)
+
+
+def _solve_spd3(matrix, rhs):
+    """Solve a symmetric positive definite $3 \\times 3$ system in closed form.
+
+    Jacobi scaling to unit diagonal (the rows mix N m and N m per unit strain, with
+    magnitudes $m_b L^2$), then the adjugate: one fused elementwise expression instead
+    of a LAPACK call or an unrolled factorisation, whose chains of scalar kernels would
+    cost more than the arithmetic at this size. The error grows with the condition number
+    of the scaled matrix as for any direct solve; the tests see ~1e-15 relative.
+    """
+    scale = 1.0 / jnp.sqrt(jnp.diagonal(matrix))
+    a = matrix * scale[:, None] * scale
+    b = rhs * scale
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    c11 = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
+    c12 = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
+    c22 = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    x = jnp.stack(
+        [
+            c00 * b[0] + c01 * b[1] + c02 * b[2],
+            c01 * b[0] + c11 * b[1] + c12 * b[2],
+            c02 * b[0] + c12 * b[1] + c22 * b[2],
+        ]
+    )
+    return scale * x / det
+
+
+def fast_accelerations(
+    model, t: ArrayLike, q: Float[Array, " coordinates"], qdot: Float[Array, " coordinates"]
+) -> Float[Array, " coordinates"]:
+    """$\\ddot q$ from Lagrange's equations (eq. P12), with closed-form derivatives.
+
+    The same equations as `ModalModel.accelerations` (the automatic-differentiation
+    reference), for the same model and coordinates (eq. P1), including
+    `tension_only` systems and the external forces `model.generalised_force`.
+    Differentiable (`jax.grad`, `jax.jvp`) and batchable (`jax.vmap`).
+
+    **Arguments:**
+
+    - `model`: a `ModalModel`.
+    - `t`: time (s).
+    - `q`: coordinates (rad, rad, 1, m, ..., m).
+    - `qdot`: their rates (per second).
+
+    **Returns:** $\\ddot q$ (per second squared).
+    """
+    system = model.system
+    num_modes = system.num_modes
+    constants = _constants(num_modes, system.quadrature_points)
+    xi = constants["nodes"]
+    count = xi.shape[0]
+    values, rates = model.prescribed(t)
+    length, length_rate = values.length, values.length_rate
+    length_acceleration = rates.length_rate
+    radius, anomaly_rate = values.radius, values.anomaly_rate
+    pitch, roll, strain, out_modes, in_modes = split_coordinates(q, num_modes)
+    pitch_rate, roll_rate, strain_rate, out_rates, in_rates = split_coordinates(qdot, num_modes)
+    sin_pitch, cos_pitch = jnp.sin(pitch), jnp.cos(pitch)
+    sin_roll, cos_roll = jnp.sin(roll), jnp.cos(roll)
+    total_mass = system.total_mass
+    tether_mass = system.line_density * length
+    stretch = 1.0 + strain
+    spin = pitch_rate + anomaly_rate  # alpha_dot + theta_dot: the lever arms are shared
+    relative_rate = length_rate / length
+
+    # Node masses (eq. P3), the subsatellite last; only the tether's change with L, at
+    # dm/dt = m L_dot / L.
+    masses = tether_mass * constants["weights"] + system.subsatellite_mass * constants["tip"]
+    mass_rates = relative_rate * tether_mass * constants["weights"]
+
+    # Deflections u, v, their rates and xi-slopes at the nodes (eq. P4), in one product.
+    if num_modes:
+        fields = constants["modal"] @ jnp.stack([out_modes, in_modes, out_rates, in_rates], 1)
+        u, v, u_rate, v_rate = fields[:count].T
+        u_slope, v_slope, u_slope_rate, v_slope_rate = fields[count:].T
+    else:
+        u = v = u_rate = v_rate = u_slope = v_slope = u_slope_rate = v_slope_rate = 0.0 * xi
+
+    # -- velocities (eqs. P5, P6) and their rates at qddot = 0, components (i, j, k) ----
+    along = xi * length * stretch  # s
+    along_rate = xi * (length_rate * stretch + length * strain_rate)
+    # Material flow xi_dot = (1 - xi) L_dot / L (eq. P5) and its time derivative.
+    flow = (1.0 - xi) * relative_rate
+    flow_rate = (1.0 - xi) * (length_acceleration / length - relative_rate**2)
+    positions = jnp.stack([u, along, v])
+    # Lever arm a_k of the pitch rate and of the orbital rate about x0 (eq. P6), and
+    # its rate of change.
+    arm = jnp.stack([v * sin_roll, -v * cos_roll, along * cos_roll - u * sin_roll])
+    arm_rate = jnp.stack(
+        [
+            v_rate * sin_roll + v * cos_roll * roll_rate,
+            v * sin_roll * roll_rate - v_rate * cos_roll,
+            (along_rate * cos_roll - along * sin_roll * roll_rate)
+            - (u_rate * sin_roll + u * cos_roll * roll_rate),
+        ]
+    )
+    velocities = spin * arm + jnp.stack(
+        [
+            roll_rate * along + u_rate + flow * u_slope,
+            strain_rate * xi * length + length_rate * stretch - roll_rate * u,
+            v_rate + flow * v_slope,
+        ]
+    )
+    accelerations = (
+        rates.anomaly_rate * arm
+        + spin * arm_rate
+        + jnp.stack(
+            [
+                roll_rate * along_rate + flow_rate * u_slope + flow * u_slope_rate,
+                strain_rate * xi * length_rate
+                + length_acceleration * stretch
+                + length_rate * strain_rate
+                - roll_rate * u_rate,
+                flow_rate * v_slope + flow * v_slope_rate,
+            ]
+        )
+    )
+    # All mass-weighted sums of this phase in one product: momentum Pi, the masses'
+    # part of its rate, and the first moment that places A (eq. P7).
+    first = jnp.concatenate([velocities, accelerations, positions]) @ jnp.stack(
+        [masses, mass_rates], 1
+    )
+    momentum = first[0:3, 0] / total_mass
+    momentum_rate = (first[0:3, 1] + first[3:6, 0]) / total_mass
+    attachment = -first[6:9, 0] / total_mass
+
+    # Two-body reduction (eq. P8): D_k = W_k - Pi / m; F = m D; and
+    # E = m_dot D + m (W_dot - Pi_dot / m), the drift's factor of J.
+    relative = velocities - momentum[:, None]
+    weighted = masses * relative
+    drive = mass_rates * relative + masses * (accelerations - momentum_rate[:, None])
+
+    # -- gravity (eq. P9) at the nodes and at the attachment point A -------------------
+    vertical = jnp.stack([sin_roll * cos_pitch, -cos_roll * cos_pitch, sin_pitch])  # y0
+    points = jnp.concatenate([positions + attachment[:, None], attachment[:, None]], 1)
+    point_masses = jnp.concatenate([masses, (system.shuttle_mass - tether_mass)[None]])
+    z = (2.0 * (vertical @ points) + jnp.sum(points**2, axis=0) / radius) / radius
+    slope = 2.0 * _inverse_distance_slope(z)
+    # d/dR of s^2/2 - g(z) per unit mu m / R0; and -2 g'(z) R / R0, the factor of d y0.
+    gradient = ((1.0 - slope) / radius**2) * points - (slope / radius) * vertical[:, None]
+    turning = -(slope / radius) * points
+    second = jnp.concatenate([gradient, turning]) @ point_masses
+    gravity_scale = values.gravitational_parameter / radius
+    pull = gravity_scale * masses * (gradient[:, :count] - second[:3, None] / total_mass)
+    turn = gravity_scale * second[3:]
+    # d y0 / d alpha and d y0 / d gamma (eq. P2 projected on the tether basis).
+    gravity_pitch = turn @ jnp.stack([-sin_roll * sin_pitch, cos_roll * sin_pitch, cos_pitch])
+    gravity_roll = turn[0] * cos_roll * cos_pitch + turn[1] * sin_roll * cos_pitch
+
+    # -- elastic energy (eq. P10) ---------------------------------------------------
+    slope_squared = (u_slope**2 + v_slope**2) / length**2
+    stretched = jnp.sqrt(stretch**2 + slope_squared)
+    local = (2.0 * strain + strain**2 + slope_squared) / (stretched + 1.0)
+    if system.tension_only:
+        local = jnp.maximum(local, 0.0)
+    # EA L w e de/dq: de/d(epsilon) = (1 + epsilon) / sqrt(.), de/d(u_y^2) = 1 / (2 sqrt(.)).
+    tension = system.axial_stiffness * constants["weights"] * local / stretched
+
+    # -- generalised forces on pitch, roll, strain (eq. P12), node by node -------------
+    # Each row: dT/dq - d/dt(dT/dqdot) - dU_g/dq - dU_e/dq, with dW/d(alpha) = 0,
+    # dW/d(gamma) = spin (v cos, v sin, -s sin - u cos), dW/d(epsilon) = xi L (gamma_dot,
+    # 0, spin cos) + (0, L_dot, 0); J's columns (a, (s, -u, 0), (0, xi L, 0)) and their
+    # rates (a_dot, (s_dot, -u_dot, 0), (0, xi L_dot, 0)).
+    xi_length = xi * length
+    wi, wj, wk = weighted
+    di, dj = drive[0], drive[1]
+    rows = jnp.stack(
+        [
+            -jnp.sum(drive * arm + weighted * arm_rate, axis=0),
+            spin * (wi * v * cos_roll + wj * v * sin_roll - wk * (along * sin_roll + u * cos_roll))
+            - (di * along - dj * u)
+            - (wi * along_rate - wj * u_rate),
+            xi_length * (spin * cos_roll * wk + roll_rate * wi - dj - pull[1])
+            + (length_rate * (1.0 - xi)) * wj
+            - length * stretch * tension,
+        ]
+    )
+    external = model.generalised_force(t, q, qdot)
+    force_rigid = (
+        jnp.sum(rows, axis=1)
+        + jnp.stack([-gravity_pitch, -gravity_roll, jnp.zeros_like(gravity_roll)])
+        + external[:3]
+    )
+
+    # -- mass matrix, pitch/roll/strain block: sum_k m_k J_k^T J_k - P^T P / m --------
+    zero = jnp.zeros_like(xi)
+    columns = jnp.stack(
+        [arm, jnp.stack([along, -u, zero]), jnp.stack([zero, xi_length, zero])], -1
+    )  # (component, node, column)
+    mass_columns = masses[:, None] * columns
+    column_sums = jnp.sum(mass_columns, axis=1)  # P, (component, column)
+    mass_rigid = (
+        jnp.einsum("cnr,cns->rs", columns, mass_columns)
+        - (column_sums.T @ column_sums) / total_mass
+    )
+
+    if not num_modes:
+        return _solve_spd3(mass_rigid, force_rigid)
+
+    # -- modal rows: one projection onto phi_n and phi_n' for everything -------------
+    # Out-of-plane A_n: dT/dA = sum m D.(phi (0, -gamma_dot, -spin sin) + flow phi' e_i);
+    # in-plane B_n: dT/dB = sum m D.(phi spin (sin, -cos, 0) + flow phi' e_k).
+    on_shapes = jnp.stack(
+        [
+            -roll_rate * wj - spin * sin_roll * wk - drive[0] - pull[0],
+            spin * (sin_roll * wi - cos_roll * wj) - drive[2] - pull[2],
+        ],
+        1,
+    )
+    elastic_slope = tension / length
+    on_slopes = jnp.stack(
+        [flow * wi - elastic_slope * u_slope, flow * wk - elastic_slope * v_slope], 1
+    )
+    # The coupling blocks M_{A, rigid}, M_{B, rigid} = sum m phi (J - P / m): the
+    # two-body term -P_A P^T / m folded in, as sum m phi = P_A.
+    centred = masses[:, None] * (columns - column_sums[:, None, :] / total_mass)
+    zeros = jnp.zeros((count, 3))
+    operand = jnp.concatenate(
+        [
+            jnp.concatenate([on_shapes[:, :1], centred[0], on_shapes[:, 1:], centred[2]], 1),
+            jnp.concatenate([on_slopes[:, :1], zeros, on_slopes[:, 1:], zeros], 1),
+        ],
+        0,
+    )
+    on_modes = constants["modal"].T @ operand  # (modes, 8)
+    # (mode, plane A/B, [force, M_rigid columns]), external forces added to the force.
+    external_modes = jnp.stack([external[3 : 3 + num_modes], external[3 + num_modes :]], 1)
+    rhs_modes = on_modes.reshape(num_modes, 2, 4) + external_modes[:, :, None] * np.eye(4)[0]
+
+    # -- eliminate the modes: M_AA^{-1} = M_BB^{-1} by Sherman-Morrison ---------------
+    # (G - c g g^T)^{-1} = G^{-1} + c h h^T / (1 - c g.h), h = G^{-1} g, c = rho L / m.
+    ratio = tether_mass / total_mass
+    inverse = (
+        constants["gram_inverse"]
+        + (ratio / (1.0 - ratio * constants["moment_projected"])) * constants["outer_projected"]
+    ) / tether_mass
+    solved = (inverse @ rhs_modes.reshape(num_modes, 8)).reshape(num_modes, 2, 4)
+    # Schur complement on (alpha, gamma, epsilon): M_RR - M_RA M_AA^{-1} M_AR (both planes).
+    reduced = jnp.einsum("nhr,nhs->rs", rhs_modes, solved)  # (4, 4)
+    rigid = _solve_spd3(mass_rigid - reduced[1:, 1:], force_rigid - reduced[1:, 0])
+    modal = solved[:, :, 0] - solved[:, :, 1:] @ rigid  # (mode, plane)
+    return jnp.concatenate([rigid, modal.T.reshape(-1)])
+
+
+def fast_vector_field(model, t, y, args=None) -> Float[Array, " state"]:
+    """`ModalModel.vector_field` with `fast_accelerations` in place of the reference."""
+    q, qdot = model.unpack(y)
+    qddot = fast_accelerations(model, t, q, qdot)
+    scales = model.scales
+    return jnp.concatenate([qdot / scales, qddot / (model.orbit.mean_motion * scales)])
