@@ -202,7 +202,18 @@ def main(argv=None) -> int:
     )
     run.add_argument("mission", help="path to the mission TOML file")
     run.add_argument("--out", required=True, help="output directory (created if missing)")
+    from .montecarlo import command as montecarlo_command
+
+    montecarlo = commands.add_parser(
+        "montecarlo",
+        help="run or resume a Monte Carlo study from a TOML config",
+        description="Batched Monte Carlo over uncertain inputs (format: docs/montecarlo.md); "
+        "re-running the same command resumes from the last finished chunk.",
+    )
+    montecarlo_command.build_parser(montecarlo)
     arguments = parser.parse_args(argv)
+    if arguments.command == "montecarlo":
+        return montecarlo_command.run(arguments)
     if not arguments.no_cache:
         errors_as_nan()
         enable_compilation_cache()

@@ -1,0 +1,95 @@
+"""Command line: `jaxtether montecarlo CONFIG --out DIR` (entry point `main(argv)`)."""
+
+import argparse
+import sys
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """Add the Monte Carlo arguments to `parser` (a new one if `None`).
+
+    Under `jaxtether montecarlo` the top-level `jaxtether --no-cache` governs the
+    compilation cache; a stand-alone parser gets its own `--no-cache`.
+    """
+    standalone = parser is None
+    if standalone:
+        parser = argparse.ArgumentParser(
+            prog="jaxtether montecarlo",
+            description="Run (or resume) a Monte Carlo study from a TOML config.",
+        )
+    parser.add_argument("config", help="TOML config (see docs/montecarlo.md)")
+    parser.add_argument("--out", required=True, help="output directory; rerun to resume")
+    parser.add_argument(
+        "--backend", choices=("local", "dask"), default="local", help="default: local"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (default: a LocalCluster)"
+    )
+    parser.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    parser.add_argument(
+        "--threads",
+        action="store_true",
+        help="LocalCluster workers as threads of this process (share its compilation)",
+    )
+    parser.add_argument(
+        "--devices",
+        type=int,
+        default=1,
+        help="local JAX devices per chunk (CPU: needs XLA_FLAGS="
+        "--xla_force_host_platform_device_count=K)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    if standalone:
+        parser.add_argument(
+            "--no-cache", action="store_true", help="no persistent JAX compilation cache"
+        )
+    return parser
+
+
+def run(arguments) -> int:
+    """Run the study described by parsed `arguments`; returns the exit status."""
+    from .config import load_config
+    from .report import write_report
+    from .study import run_montecarlo
+
+    try:
+        config = load_config(arguments.config)
+    except (OSError, ValueError) as error:
+        print(f"{arguments.config}: {error}", file=sys.stderr)
+        return 2
+    if not getattr(arguments, "no_cache", False):
+        from ..cli import enable_compilation_cache, errors_as_nan
+
+        errors_as_nan()
+        enable_compilation_cache()
+    summary = run_montecarlo(
+        config,
+        arguments.out,
+        backend=arguments.backend,
+        scheduler=arguments.scheduler,
+        workers=arguments.workers,
+        processes=not arguments.threads,
+        devices=arguments.devices,
+        progress=not arguments.no_progress,
+    )
+    statistics = write_report(config, arguments.out)
+    outcomes = statistics["outcomes"]
+    rows = {row["quantity"]: row for row in statistics["percentiles"]}
+    pitch = rows.get("peak_pitch_deg", {})
+    print(
+        f"{outcomes['runs']} runs ({outcomes['succeeded']} succeeded; results "
+        f"{outcomes['results']}); peak |pitch| median {pitch.get('p50', float('nan')):.2f} "
+        f"deg, 95th percentile {pitch.get('p95', float('nan')):.2f} deg. Wrote "
+        f"{arguments.out}/summary.parquet, statistics.json, percentiles.csv, exceedance.csv, "
+        "fan_chart.png, histograms.png."
+    )
+    del summary
+    return 0
+
+
+def main(argv=None) -> int:
+    """`jaxtether montecarlo CONFIG --out DIR [...]`."""
+    return run(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

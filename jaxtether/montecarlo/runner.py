@@ -1,0 +1,360 @@
+"""Batched runs: `jax.vmap` of the jitted simulation over chunks of runs.
+
+A chunk of `chunk_size` runs is integrated in batches of `batch_size` runs, each batch
+by one `jax.vmap` of `jaxtether.simulate.solve` (compiled once per study: a short last
+batch is padded to the same size with copies of its last run, whose results are
+dropped). The compiled shape is therefore the same for every chunk size, and so are the
+bits of every run. Under `vmap` the
+adaptive solver's loop runs until the chunk's slowest run finishes; the others are
+masked, so each run keeps its own steps and its own result. The per-run summaries are
+reduced inside the compiled function, so only a few numbers per run leave it.
+"""
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Iterable
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pandas as pd
+
+from ..models.modal import ModalModel
+from ..simulate import SimulationResult, solve
+from ..state import TetherState
+from .config import SOLVERS, MonteCarloConfig
+from .sampling import apply_inputs, sample
+
+# Integer result codes of diffrax's RESULTS, to readable names; -1 marks a run whose
+# compiled call raised (an equinox runtime check), recorded rather than dropped.
+_RESULT_NAMES = {int(item._value): name for name, item in diffrax.RESULTS._name_to_item.items()}
+EXCEPTION_CODE = -1
+
+
+def result_name(code: int) -> str:
+    """The diffrax `RESULTS` name of an integer code (`"exception"` for -1)."""
+    if code == EXCEPTION_CODE:
+        return "exception"
+    return _RESULT_NAMES.get(int(code), f"unknown({code})")
+
+
+def nominal_model(config: MonteCarloConfig) -> tuple[ModalModel, TetherState, float]:
+    """The study's nominal model, initial state and duration (s)."""
+    case = config.case_object()
+    forces = ()
+    if config.drag:
+        from ..atmosphere import PiecewiseExponentialAtmosphere, ScaledAtmosphere
+        from ..models.modal.drag import AerodynamicDrag
+
+        # The density factor sits on a ScaledAtmosphere so that it is an array field
+        # that apply_inputs can replace per run (nominal 1).
+        forces = (
+            AerodynamicDrag(ScaledAtmosphere(PiecewiseExponentialAtmosphere.standard(), 1.0)),
+        )
+    model = ModalModel(case.system, case.orbit, case.law, forces)
+    duration = config.duration_orbits * float(case.orbit.period)
+    return model, case.initial_state, duration
+
+
+def trace_indices(config: MonteCarloConfig) -> tuple[int, ...]:
+    """Indices of the saved points kept as traces, evenly spread, ends included."""
+    return tuple(
+        int(i) for i in np.round(np.linspace(0, config.num_saves - 1, config.trace_points))
+    )
+
+
+def _summarise(result: SimulationResult, traces: tuple[int, ...]):
+    """Per-run reductions (inside the compiled batch)."""
+    q = result.coordinates
+    finite = jnp.all(jnp.isfinite(q), axis=-1) & jnp.all(jnp.isfinite(result.velocities), axis=-1)
+
+    # Peaks over the points saved before any failure: a failed run keeps what it reached.
+    def peak(values):
+        return jnp.max(jnp.where(finite, jnp.abs(values), -jnp.inf))
+
+    num_modes = result.num_modes
+    zeros = jnp.zeros_like(result.pitch)
+    in_plane_1 = result.in_plane[:, 0] if num_modes > 0 else zeros
+    out_of_plane_1 = result.out_of_plane[:, 0] if num_modes > 0 else zeros
+    tension = jnp.minimum(result.tension_shuttle, result.tension_subsatellite)
+    min_tension = jnp.min(jnp.where(finite, tension, jnp.inf))
+    ok = result.succeeded & jnp.all(finite)
+    last_orbit = result.orbits >= result.orbits[-1] - 1.0
+    nan = jnp.asarray(jnp.nan)
+    summary = {
+        "result_code": result.result._value,
+        "num_steps": result.num_steps,
+        "peak_pitch_deg": peak(result.pitch_deg),
+        "peak_roll_deg": peak(result.roll_deg),
+        "peak_in_plane_1_m": peak(in_plane_1),
+        "peak_out_of_plane_1_m": peak(out_of_plane_1),
+        "min_tension_N": min_tension,
+        "final_pitch_deg": jnp.where(ok, result.pitch_deg[-1], nan),
+        "final_roll_deg": jnp.where(ok, result.roll_deg[-1], nan),
+        "final_in_plane_1_m": jnp.where(ok, in_plane_1[-1], nan),
+        # The libration left at the end: the largest |pitch| over the last orbit.
+        "last_orbit_peak_pitch_deg": jnp.where(
+            ok, jnp.max(jnp.where(last_orbit, jnp.abs(result.pitch_deg), 0.0)), nan
+        ),
+        "all_finite": jnp.all(finite),
+    }
+    index = jnp.asarray(traces)
+    trace = {
+        "orbits": result.orbits[index],
+        "pitch_deg": result.pitch_deg[index],
+        "in_plane_1_m": in_plane_1[index],
+    }
+    series = {
+        "orbits": result.orbits,
+        "length_m": result.length,
+        "coordinates": q,
+        "tension_shuttle_N": result.tension_shuttle,
+        "tension_subsatellite_N": result.tension_subsatellite,
+    }
+    return summary, trace, series
+
+
+@eqx.filter_jit
+def _run_batch(model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces):
+    def one(run_inputs):
+        run_model, run_state = apply_inputs(model, state, run_inputs)
+        result = solve(
+            run_model,
+            run_state,
+            duration,
+            num_saves=num_saves,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            solver=solver,
+        )
+        return _summarise(result, traces)
+
+    return jax.vmap(one)(inputs)
+
+
+def _sharded_run_batch(mesh, model, state, inputs, duration, rtol, atol, **static):
+    """`_run_batch` with the batch split over the devices of `mesh` (axis `"runs"`).
+
+    Each device integrates its slice of the chunk on its own (no communication), so a
+    run's result does not depend on the number of devices.
+    """
+    from jax.sharding import NamedSharding, PartitionSpec
+
+    sharding = NamedSharding(mesh, PartitionSpec("runs"))
+    inputs = jax.device_put(inputs, sharding)
+
+    def local(local_inputs):
+        return _run_batch(model, state, local_inputs, duration, rtol, atol, **static)
+
+    return jax.jit(
+        jax.shard_map(
+            local,
+            mesh=mesh,
+            in_specs=PartitionSpec("runs"),
+            out_specs=PartitionSpec("runs"),
+        )
+    )(inputs)
+
+
+def chunk_runs(config: MonteCarloConfig, chunk: int) -> np.ndarray:
+    """Run indices of chunk `chunk` (the last chunk may be short)."""
+    start = chunk * config.chunk_size
+    return np.arange(start, min(start + config.chunk_size, config.num_runs))
+
+
+def _frames(config, runs, inputs, summary, trace, series):
+    count = len(runs)
+    columns = {"run": runs.astype(np.int64)}
+    codes = np.asarray(summary["result_code"])[:count].astype(np.int64)
+    columns["result"] = [result_name(code) for code in codes]
+    columns["result_code"] = codes
+    columns["succeeded"] = (codes == 0) & np.asarray(summary["all_finite"])[:count]
+    for name, values in summary.items():
+        if name in ("result_code", "all_finite"):
+            continue
+        columns[name] = np.asarray(values)[:count]
+    columns["num_steps"] = columns["num_steps"].astype(np.int64)
+    columns["slack"] = columns["min_tension_N"] <= 0.0
+    for name in sorted(inputs):
+        columns[f"input_{name}"] = np.asarray(inputs[name])[:count]
+    summary_frame = pd.DataFrame(columns)
+
+    points = len(np.asarray(trace["orbits"])[0])
+    trace_frame = pd.DataFrame(
+        {
+            "run": np.repeat(runs, points).astype(np.int64),
+            "point": np.tile(np.arange(points), count).astype(np.int64),
+            **{name: np.asarray(values)[:count].reshape(-1) for name, values in trace.items()},
+        }
+    )
+
+    keep = runs < config.series_runs
+    series_frame = None
+    if keep.any():
+        kept = np.flatnonzero(keep)
+        saves = config.num_saves
+        coordinates = np.asarray(series["coordinates"])[kept]
+        names = ["pitch_rad", "roll_rad", "strain"]
+        names += [f"out_of_plane_{n}_m" for n in range(1, config.num_modes + 1)]
+        names += [f"in_plane_{n}_m" for n in range(1, config.num_modes + 1)]
+        data = {
+            "run": np.repeat(runs[kept], saves).astype(np.int64),
+            "point": np.tile(np.arange(saves), len(kept)).astype(np.int64),
+        }
+        for name in ("orbits", "length_m", "tension_shuttle_N", "tension_subsatellite_N"):
+            data[name] = np.asarray(series[name])[kept].reshape(-1)
+        for column, name in enumerate(names):
+            data[name] = coordinates[:, :, column].reshape(-1)
+        series_frame = pd.DataFrame(data)
+    return summary_frame, trace_frame, series_frame
+
+
+def _exception_frames(config, runs, inputs, error):
+    """Frames for runs whose compiled call raised: recorded with code -1, values NaN."""
+    count = len(runs)
+    nan = np.full(count, np.nan)
+    summary = {
+        "result_code": np.full(count, EXCEPTION_CODE),
+        "num_steps": np.zeros(count, dtype=np.int64),
+        "all_finite": np.zeros(count, dtype=bool),
+        **{
+            name: nan
+            for name in (
+                "peak_pitch_deg",
+                "peak_roll_deg",
+                "peak_in_plane_1_m",
+                "peak_out_of_plane_1_m",
+                "min_tension_N",
+                "final_pitch_deg",
+                "final_roll_deg",
+                "final_in_plane_1_m",
+                "last_orbit_peak_pitch_deg",
+            )
+        },
+    }
+    points = config.trace_points
+    trace = {
+        name: np.full((count, points), np.nan) for name in ("orbits", "pitch_deg", "in_plane_1_m")
+    }
+    frames = _frames(config, runs, inputs, summary, trace, {})
+    frames[0]["error"] = str(error).splitlines()[0][:500] if str(error) else type(error).__name__
+    return frames[0], frames[1], None
+
+
+def _concatenate(parts):
+    series = [part[2] for part in parts if part[2] is not None]
+    return (
+        pd.concat([part[0] for part in parts], ignore_index=True),
+        pd.concat([part[1] for part in parts], ignore_index=True),
+        pd.concat(series, ignore_index=True) if series else None,
+    )
+
+
+def simulate_runs(
+    config: MonteCarloConfig, runs: np.ndarray, *, batch_size: int | None = None, mesh=None
+):
+    """Simulate the runs `runs` in padded batches of `batch_size` (default: the config's).
+
+    **Returns:** `(summary, traces, series)` DataFrames (series `None` if no run of the
+    batch is below `series_runs`). A failing solve is recorded by its diffrax result
+    code; a batch whose compiled call raises is retried run by run, so that one bad run
+    is recorded with code -1 (`"exception"`) and does not take the others with it.
+    """
+    batch_size = config.batch_size if batch_size is None else batch_size
+    runs = np.asarray(runs)
+    if len(runs) > batch_size:
+        return _concatenate(
+            [
+                simulate_runs(config, runs[i : i + batch_size], batch_size=batch_size, mesh=mesh)
+                for i in range(0, len(runs), batch_size)
+            ]
+        )
+    padded = np.concatenate([runs, np.full(batch_size - len(runs), runs[-1])])
+    inputs = sample(config.uncertainties, config.seed, padded)
+    model, state, duration = nominal_model(config)
+    static = dict(
+        num_saves=config.num_saves,
+        max_steps=config.max_steps,
+        solver=SOLVERS[config.solver](),
+        traces=trace_indices(config),
+    )
+    arguments = (
+        model,
+        state,
+        inputs,
+        jnp.asarray(duration),
+        jnp.asarray(config.rtol),
+        jnp.asarray(config.atol),
+    )
+    try:
+        if mesh is not None and batch_size % mesh.size == 0:
+            outputs = _sharded_run_batch(mesh, *arguments, **static)
+        else:
+            outputs = _run_batch(*arguments, **static)
+        summary, trace, series = jax.device_get(outputs)
+    except Exception as error:  # an equinox runtime check (XlaRuntimeError) in one run
+        if len(runs) == 1:
+            return _exception_frames(config, runs, inputs, error)
+        return _concatenate(
+            [simulate_runs(config, runs[i : i + 1], batch_size=1) for i in range(len(runs))]
+        )
+    return _frames(config, runs, inputs, summary, trace, series)
+
+
+def simulate_chunk(config: MonteCarloConfig, chunk: int, mesh=None):
+    """Simulate chunk `chunk` of the study (see `simulate_runs`)."""
+    return simulate_runs(config, chunk_runs(config, chunk), mesh=mesh)
+
+
+def local_mesh(devices: int | None):
+    """A 1-D mesh (axis `"runs"`) over `devices` local JAX devices, or `None` for one.
+
+    On CPU, several host devices exist only if `XLA_FLAGS` holds
+    `--xla_force_host_platform_device_count=K` before JAX starts.
+    """
+    available = jax.local_devices()
+    count = len(available) if devices is None else devices
+    if count > len(available):
+        raise ValueError(
+            f"devices = {count} but JAX sees {len(available)} local device(s); on CPU set "
+            f"XLA_FLAGS=--xla_force_host_platform_device_count={count} before starting."
+        )
+    if count <= 1:
+        return None
+    return jax.sharding.Mesh(np.array(available[:count]), ("runs",))
+
+
+@dataclasses.dataclass
+class Progress:
+    """Progress of a study: runs done out of the total, and the rate of this session."""
+
+    total: int
+    done: int
+    start_done: int
+    start_time: float
+
+    @property
+    def runs_per_second(self) -> float:
+        elapsed = time.perf_counter() - self.start_time
+        return (self.done - self.start_done) / elapsed if elapsed > 0 else math.nan
+
+    @property
+    def seconds_left(self) -> float:
+        rate = self.runs_per_second
+        return (self.total - self.done) / rate if rate > 0 else math.inf
+
+
+def run_chunks(
+    config: MonteCarloConfig,
+    chunks: Iterable[int],
+    on_chunk: Callable[[int, tuple], None],
+    *,
+    mesh=None,
+) -> None:
+    """Run `chunks` one after another in this process, calling `on_chunk(chunk, frames)`."""
+    for chunk in chunks:
+        on_chunk(chunk, simulate_chunk(config, chunk, mesh=mesh))
