@@ -43,7 +43,7 @@ def errors_as_nan() -> None:
     equinox._errors.EQX_ON_ERROR = "nan"
 
 
-def run_mission(mission, out, paper: str = "") -> dict:
+def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
     """Simulate a validated mission and write its outputs into `out`; returns the summary."""
     from . import io, plotting, simulate
 
@@ -59,7 +59,14 @@ def run_mission(mission, out, paper: str = "") -> dict:
         flush=True,
     )
     start = time.perf_counter()
-    result = simulate(mission.system, mission.orbit, mission.law, mission.initial_state, **options)
+    result = simulate(
+        mission.system,
+        mission.orbit,
+        mission.law,
+        mission.initial_state,
+        progress=progress,
+        **options,
+    )
     wall = time.perf_counter() - start
     stem = out / output["name"]
     formats = output["formats"]
@@ -139,7 +146,12 @@ def _reproduce(arguments) -> int:
         mission = cases.mission(name, arguments.num_modes)
         if arguments.saves is not None:
             mission = _override(mission, {"simulation.num_saves": arguments.saves})
-        run_mission(mission, arguments.out, paper=cases.PAPER_STATEMENTS.get(name, ""))
+        run_mission(
+            mission,
+            arguments.out,
+            paper=cases.PAPER_STATEMENTS.get(name, ""),
+            progress=arguments.progress,
+        )
     return 0
 
 
@@ -157,7 +169,7 @@ def _run(arguments) -> int:
     except MissionError as error:
         print(f"{arguments.mission}: {error}", file=sys.stderr)
         return 2
-    run_mission(mission, arguments.out)
+    run_mission(mission, arguments.out, progress=arguments.progress)
     return 0
 
 
@@ -202,6 +214,13 @@ def main(argv=None) -> int:
     )
     run.add_argument("mission", help="path to the mission TOML file")
     run.add_argument("--out", required=True, help="output directory (created if missing)")
+    for command in (reproduce, run):
+        command.add_argument(
+            "--progress",
+            action="store_true",
+            help="show a progress bar while integrating (turns the compilation cache off "
+            "for that solve: the bar is a host callback)",
+        )
     from .montecarlo import command as montecarlo_command
 
     montecarlo = commands.add_parser(

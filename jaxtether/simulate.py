@@ -125,6 +125,7 @@ def solve(
     atol: float = DEFAULT_ATOL,
     max_steps: int = DEFAULT_MAX_STEPS,
     adjoint: diffrax.AbstractAdjoint | None = None,
+    progress: bool = False,
 ) -> SimulationResult:
     """Integrate `model` from `initial_state` over `duration` (s): pure and jittable.
 
@@ -145,11 +146,26 @@ def solve(
         solver=default_solver() if solver is None else solver,
         max_steps=max_steps,
         adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
+        # A progress bar is a host callback: it keeps the solve out of JAX's persistent
+        # compilation cache, so it is off unless asked for.
+        progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
     )
 
 
 @eqx.filter_jit
-def _solve(model, initial_state, duration, rtol, atol, *, num_saves, solver, max_steps, adjoint):
+def _solve(
+    model,
+    initial_state,
+    duration,
+    rtol,
+    atol,
+    *,
+    num_saves,
+    solver,
+    max_steps,
+    adjoint,
+    progress_meter,
+):
     strain = initial_state.strain
     if strain is None:
         strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
@@ -176,6 +192,7 @@ def _solve(model, initial_state, duration, rtol, atol, *, num_saves, solver, max
         stepsize_controller=controller,
         max_steps=max_steps,
         adjoint=adjoint,
+        progress_meter=progress_meter,
         throw=False,
     )
     return _result(model, solution)
@@ -222,6 +239,7 @@ def simulate(
     max_steps: int = DEFAULT_MAX_STEPS,
     equations: str = "nonlinear",
     reference_pitch: float = 0.0,
+    progress: bool = False,
 ) -> SimulationResult:
     """Simulate the modal model and check the outcome.
 
@@ -238,6 +256,7 @@ def simulate(
       apply to the scaled state of `ModalModel`.
     - `equations`: `"nonlinear"` (default) or `"linearised"`, the paper's comparison
       mode (`LinearisedModel`), linearised about `reference_pitch` (rad).
+    - `progress`: show a progress bar (tqdm) while integrating.
 
     **Returns:** a `SimulationResult`.
 
@@ -293,6 +312,7 @@ def simulate(
         rtol=rtol,
         atol=atol,
         max_steps=max_steps,
+        progress=progress,
     )
     _raise_on_failure(result, orbit, duration, max_steps)
     return result

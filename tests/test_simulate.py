@@ -117,3 +117,11 @@ def test_mismatched_state_and_retrieval_through_zero():
 def test_invalid_system_raises(kwargs, match):
     with pytest.raises(ValueError, match=match):
         jt.TetherSystem.shuttle_subsatellite(**kwargs)
+
+
+def test_progress_bar_leaves_results_unchanged(capsys):
+    # The bar is a host callback beside the solve; the numbers must not change.
+    plain = jt.simulate(SYSTEM, ORBIT, _law(5e-4), duration=DURATION, num_saves=50)
+    shown = jt.simulate(SYSTEM, ORBIT, _law(5e-4), duration=DURATION, num_saves=50, progress=True)
+    np.testing.assert_array_equal(np.asarray(plain.coordinates), np.asarray(shown.coordinates))
+    assert "100.00%" in capsys.readouterr().err
