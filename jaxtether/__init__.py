@@ -13,6 +13,7 @@ jax.config.update("jax_enable_x64", True)
 from . import cases as cases  # noqa: E402
 from . import constants as constants  # noqa: E402
 from . import montecarlo as montecarlo  # noqa: E402
+from . import optimise as optimise  # noqa: E402
 from .atmosphere import AbstractAtmosphere as AbstractAtmosphere  # noqa: E402
 from .atmosphere import ExponentialAtmosphere as ExponentialAtmosphere  # noqa: E402
 from .atmosphere import PiecewiseExponentialAtmosphere as PiecewiseExponentialAtmosphere  # noqa: E402

@@ -230,9 +230,24 @@ def main(argv=None) -> int:
         "re-running the same command resumes from the last finished chunk.",
     )
     montecarlo_command.build_parser(montecarlo)
+    optimise = commands.add_parser(
+        "optimise",
+        help="optimise a deployment law through the simulation (L-BFGS)",
+        description="Gradient-based deployment-law optimisation from a TOML config "
+        "(format: docs/optimisation.md); the history is written each iteration and a "
+        "re-run resumes.",
+    )
+    optimise.add_argument("config", help="TOML config (docs/optimisation.md)")
+    optimise.add_argument("--out", required=True, help="output directory (created if missing)")
+    optimise.add_argument("--iterations", type=int, help="override [optimiser] iterations")
     arguments = parser.parse_args(argv)
     if arguments.command == "montecarlo":
         return montecarlo_command.run(arguments)
+    if arguments.command == "optimise":
+        from .optimise.command import main as optimise_main
+
+        extra = [] if arguments.iterations is None else ["--iterations", str(arguments.iterations)]
+        return optimise_main([arguments.config, "--out", arguments.out, *extra])
     if not arguments.no_cache:
         errors_as_nan()
         enable_compilation_cache()

@@ -1,0 +1,130 @@
+"""A richer deployment law for optimisation: a smooth relative-rate profile.
+
+The combination law of paper eqs. (15)-(16) has three numbers. To let an optimiser shape
+the whole deployment, this law prescribes the relative reel rate
+$r(t) = \\dot L / L = d \\ln L / dt$ as the exponential of a Chebyshev series, normalised
+so that the tether reaches the final length exactly at the deadline.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .. import _validation
+from ..deployment import AbstractDeploymentLaw, LengthHistory
+
+
+def chebyshev_series(x: ArrayLike, coefficients: Float[Array, " K"]) -> Float[Array, ""]:
+    """$\\sum_{k=1}^{K} a_k T_k(x)$ for $x \\in [-1, 1]$ (no constant term).
+
+    The three-term recurrence $T_{k+1} = 2 x T_k - T_{k-1}$ stays smooth at $x = \\pm 1$,
+    where $\\cos(k \\arccos x)$ would have an infinite derivative.
+    """
+    previous, current = jnp.ones_like(x), x
+    total = jnp.zeros_like(x)
+    for k in range(coefficients.shape[0]):
+        total = total + coefficients[k] * current
+        previous, current = current, 2.0 * x * current - previous
+    return total
+
+
+class ChebyshevRateLaw(AbstractDeploymentLaw):
+    """$\\dot L / L = \\ln(L_f / L_i)\\, g(\\tau) / (T \\int_0^1 g)$, $\\tau = t / T$.
+
+    with $g(\\tau) = \\exp\\big(\\sum_{k=1}^{K} a_k T_k(2\\tau - 1)\\big)$, so that
+    $L(t) = L_i \\exp\\big(\\ln(L_f/L_i)\\, G(\\tau) / G(1)\\big)$,
+    $G(\\tau) = \\int_0^\\tau g$, and $L(T) = L_f$ exactly for every coefficient vector:
+    the final length and the deadline hold by construction. The constant term $a_0$ is
+    left out because the normalisation cancels it. All $a_k = 0$ is the exponential law
+    (eq. 12b) from $L_i$ to $L_f$ in time $T$.
+
+    $G$ comes from Gauss-Legendre quadrature on $[0, \\tau]$ (nodes scaled with $\\tau$, so
+    $L$ is smooth in $t$); $\\dot L = r L$ and $\\ddot L = (\\dot r + r^2) L$, with
+    $\\dot r$ from forward-mode differentiation of the series. After the deadline the reel
+    stops ($L = L_f$): $\\dot L$ jumps from $r(T) L_f$ to zero there, so $T$ is the law's
+    switch time.
+
+    **Fields:**
+
+    - `initial_length`: $L_i$ (m).
+    - `final_length`: $L_f$ (m), reached at the deadline.
+    - `deadline`: $T$ (s).
+    - `coefficients`: $a_1..a_K$ (dimensionless), shape `(K,)`.
+    - `quadrature_points`: Gauss-Legendre nodes for $G$ (static).
+    """
+
+    initial_length: Float[Array, ""]
+    final_length: Float[Array, ""]
+    deadline: Float[Array, ""]
+    coefficients: Float[Array, " K"]
+    quadrature_points: int = eqx.field(static=True)
+
+    def __init__(
+        self,
+        initial_length: ArrayLike,
+        final_length: ArrayLike,
+        deadline: ArrayLike,
+        coefficients: ArrayLike,
+        quadrature_points: int = 32,
+    ):
+        self.initial_length = jnp.asarray(initial_length, dtype=float)
+        self.final_length = jnp.asarray(final_length, dtype=float)
+        self.deadline = jnp.asarray(deadline, dtype=float)
+        self.coefficients = jnp.asarray(coefficients, dtype=float)
+        self.quadrature_points = int(quadrature_points)
+
+    def __check_init__(self):
+        _validation.require_positive("initial_length", self.initial_length, "m")
+        _validation.require_positive("final_length", self.final_length, "m")
+        _validation.require_positive("deadline", self.deadline, "s")
+        _validation.require_finite("coefficients", self.coefficients)
+        if self.coefficients.ndim != 1 or self.coefficients.shape[0] < 1:
+            raise ValueError(
+                f"coefficients has shape {self.coefficients.shape}; give a 1-D array of "
+                "K >= 1 Chebyshev coefficients a_1..a_K."
+            )
+        if self.quadrature_points < 4:
+            raise ValueError(
+                f"quadrature_points = {self.quadrature_points}; use at least 4 (default 32)."
+            )
+
+    def log_shape(self, tau: ArrayLike) -> Float[Array, ""]:
+        """$\\ln g(\\tau)$ (dimensionless)."""
+        return chebyshev_series(2.0 * tau - 1.0, self.coefficients)
+
+    def _cumulative(self, tau):
+        # G(tau) = tau * sum_i w_i g(tau (1 + x_i) / 2) / 2: Gauss-Legendre on [0, tau].
+        nodes, weights = np.polynomial.legendre.leggauss(self.quadrature_points)
+        points = 0.5 * tau * (1.0 + jnp.asarray(nodes))
+        values = jnp.exp(jax.vmap(self.log_shape)(points))
+        return 0.5 * tau * jnp.sum(jnp.asarray(weights) * values)
+
+    @property
+    def switch_times(self) -> Float[Array, " 1"]:
+        return jnp.reshape(self.deadline, (1,))
+
+    def relative_rate(self, t: ArrayLike) -> Float[Array, ""]:
+        """$r = \\dot L / L$ (1/s) while deploying, $t < T$."""
+        tau = jnp.clip(t / self.deadline, 0.0, 1.0)
+        scale = jnp.log(self.final_length / self.initial_length) / (
+            self.deadline * self._cumulative(jnp.asarray(1.0))
+        )
+        return scale * jnp.exp(self.log_shape(tau))
+
+    def __call__(self, t: ArrayLike) -> LengthHistory:
+        t = jnp.asarray(t, dtype=float)
+        tau = jnp.clip(t / self.deadline, 0.0, 1.0)
+        total = self._cumulative(jnp.asarray(1.0))
+        log_ratio = jnp.log(self.final_length / self.initial_length)
+        length = self.initial_length * jnp.exp(log_ratio * self._cumulative(tau) / total)
+        # r(tau) and dr/dt by one forward-mode pass through the series.
+        log_g, dlog_g = jax.jvp(self.log_shape, (tau,), (jnp.ones_like(tau),))
+        g = jnp.exp(log_g)
+        rate_relative = log_ratio * g / (self.deadline * total)
+        rate_relative_dot = rate_relative * dlog_g / self.deadline
+        moving = t < self.deadline
+        rate = jnp.where(moving, rate_relative * length, 0.0)
+        acceleration = jnp.where(moving, (rate_relative_dot + rate_relative**2) * length, 0.0)
+        return LengthHistory(length, rate, acceleration)
