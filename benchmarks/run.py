@@ -157,7 +157,10 @@ def section_scipy():
         state = y0
         # Restart at the law's switches, as diffrax steps onto them (jump_ts).
         for left, right in zip(switches[:-1], switches[1:]):
-            inside = save_times[(save_times >= left) & (save_times <= right)]
+            last = right >= duration
+            inside = save_times[(save_times >= left) & ((save_times < right) | last)]
+            # Also evaluate at the switch itself, to restart from the state there.
+            evaluate = inside if last else np.append(inside, right)
             solution = solve_ivp(
                 numpy_field,
                 (left, right),
@@ -165,11 +168,11 @@ def section_scipy():
                 method=method,
                 rtol=rtol,
                 atol=rtol,
-                t_eval=inside,
+                t_eval=evaluate,
             )
             evaluations += solution.nfev
             state = solution.y[:, -1]
-            pieces.append(solution.y[:, : len(inside) - (right < duration)])
+            pieces.append(solution.y[:, : len(inside)])
         wall = time.perf_counter() - start
         ys = np.concatenate(pieces, axis=1).T
         pitch = np.rad2deg(ys[:, 0])
@@ -399,7 +402,48 @@ def render() -> str:
         for row in data["rows"]:
             lines.append(f"| {row['cache']} | {row['forward_s']:.1f} | {row['gradient_s']:.1f} |")
         lines.append("")
+    lines += OTHER_SCRIPTS
     return "\n".join(lines) + "\n"
+
+
+OTHER_SCRIPTS = """## Other benchmark scripts
+
+These print their own Markdown tables; the figures below are from their last runs on
+this 2-core x86_64 machine while other jobs shared it (load average 3-10), so only the
+ratios within a row are meaningful.
+
+`python benchmarks/rhs_speed.py`: the closed-form right-hand side that the model uses
+(`jaxtether/models/modal/fast.py`) against the autodiff reference, interleaved in one
+process, best of 7:
+
+| N | reference us | closed form us | ratio |
+|---|---|---|---|
+| 1 | 19.9 | 6.17 | 3.2 |
+| 2 | 25.4 | 8.18 | 3.1 |
+| 4 | 28.4 | 8.27 | 3.4 |
+| 8 | 60.0 | 10.14 | 5.9 |
+| 16 | 122.2 | 15.22 | 8.0 |
+
+From N = 1 to 16 the closed form's cost grows 2.5x, well below N^2; at N = 4 it is about
+78 small XLA kernels whose launch cost dominates.
+
+`python benchmarks/gradient_modes.py`: one value-and-gradient with respect to the law
+parameters as a multiple of one forward run (1 orbit, Chebyshev law with K = 3):
+forward mode (`jax.jacfwd`, diffrax `ForwardMode`) 2.90x; reverse mode with recursive
+checkpointing 3.14x; vmapped central differences (7 runs) 2.34x but accurate only to
+~5e-7. `jaxtether.optimise` uses forward mode (docs/optimisation.md).
+
+`python benchmarks/montecarlo_throughput.py`: Fig. 2(a), 6 orbits, runs per second
+(batch of 16; measured before the closed-form right-hand side was switched on):
+
+| N | vmap | 2 host devices | jit loop | SciPy loop | vmap / SciPy |
+|---|---|---|---|---|---|
+| 2 | 0.589 | 0.227 | 0.317 | 0.0225 | 26x |
+| 4 | 0.367 | 0.212 | 0.266 | 0.0169 | 22x |
+
+Splitting the batch over two host devices is slower on 2 cores (docs/montecarlo.md).
+"""
+OTHER_SCRIPTS = OTHER_SCRIPTS.splitlines()
 
 
 def main(argv=None):
