@@ -27,6 +27,7 @@ from ..simulate import SimulationResult, solve
 from ..state import TetherState
 from .config import SOLVERS, MonteCarloConfig
 from .sampling import apply_inputs, sample
+from .statistics import SUMMARY_COLUMNS
 
 # Integer result codes of diffrax's RESULTS, to readable names; -1 marks a run whose
 # compiled call raised (an equinox runtime check), recorded rather than dropped.
@@ -221,20 +222,7 @@ def _exception_frames(config, runs, inputs, error):
         "result_code": np.full(count, EXCEPTION_CODE),
         "num_steps": np.zeros(count, dtype=np.int64),
         "all_finite": np.zeros(count, dtype=bool),
-        **{
-            name: nan
-            for name in (
-                "peak_pitch_deg",
-                "peak_roll_deg",
-                "peak_in_plane_1_m",
-                "peak_out_of_plane_1_m",
-                "min_tension_N",
-                "final_pitch_deg",
-                "final_roll_deg",
-                "final_in_plane_1_m",
-                "last_orbit_peak_pitch_deg",
-            )
-        },
+        **{name: nan for name in SUMMARY_COLUMNS if name != "num_steps"},
     }
     points = config.trace_points
     trace = {
