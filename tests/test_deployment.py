@@ -125,3 +125,15 @@ NAN = float("nan")
 def test_invalid_law_raises(build, match):
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_combination_law_gradient_finite_long_after_the_switches():
+    # The inactive third-phase branch must not overflow: at t2 + 1e6 s, exp(c L1/L2 t)
+    # of the retrieval branch would be exp(1e3) for this deployment.
+    law_rate = 1e-2
+
+    def length(rate):
+        return jt.CombinationLaw(1e3, rate, 10e3, 90e3)(1e6).length
+
+    assert np.isfinite(float(jax.grad(length)(law_rate)))
+    np.testing.assert_allclose(length(law_rate), 100e3, rtol=1e-12)

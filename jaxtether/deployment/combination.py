@@ -116,10 +116,12 @@ class CombinationLaw(AbstractDeploymentLaw):
         exp_phase = self.initial_length * jnp.exp(c * jnp.minimum(t, first))
         uniform_phase = l1 + c * l1 * (jnp.clip(t, first, second) - first)
         late = jnp.maximum(t - second, 0.0)
-        deploy_decay = jnp.exp(-c * late)
-        retrieve_growth = c * l1 / l2
-        retrieve_decay = jnp.exp(retrieve_growth * late)
         deploying = c > 0
+        # Each third-phase branch decays for its own sign of c; the other branch's exponent
+        # is zeroed so that it cannot overflow (and poison gradients through jnp.where).
+        deploy_decay = jnp.exp(-jnp.where(deploying, c, 0.0) * late)
+        retrieve_growth = jnp.where(deploying, 0.0, c * l1 / l2)
+        retrieve_decay = jnp.exp(retrieve_growth * late)
         last_length = jnp.where(deploying, l1 + l2 - l1 * deploy_decay, l2 * retrieve_decay)
         last_rate = jnp.where(deploying, c * l1 * deploy_decay, c * l1 * retrieve_decay)
         last_acceleration = jnp.where(
