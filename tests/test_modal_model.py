@@ -189,3 +189,32 @@ def test_initial_accelerations_follow_momentum_and_coriolis():
     # int (1 - xi) phi_1 d xi = sqrt(2) / pi. 1e-3: the tether's inertial coupling.
     expected = -np.sqrt(2.0) / np.pi * 2.0 * omega * rate
     np.testing.assert_allclose(b1_acceleration, expected, rtol=1e-3)
+
+
+def test_static_strain_nulls_the_axial_acceleration_and_differentiates():
+    # During the exponential phase (L_ddot != 0), tilted, with 2 modes per plane: the
+    # fixed Newton count must reach the root and its derivative.
+    orbit = jt.KeplerOrbit.circular(220e3)
+    law = jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3)
+
+    def strain(subsatellite_mass):
+        system = jt.TetherSystem.shuttle_subsatellite(
+            num_modes=2, subsatellite_mass=subsatellite_mass
+        )
+        return jt.ModalModel(system, orbit, law).static_strain(1000.0, 0.3, 0.1)
+
+    model = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=2), orbit, law)
+    value = strain(150.0)
+    tilted = jnp.zeros(7).at[0].set(0.3).at[1].set(0.1)
+    axial = model.accelerations(1000.0, tilted.at[2].set(value), jnp.zeros(7))[2]
+    unstretched = model.accelerations(1000.0, tilted, jnp.zeros(7))[2]
+    # Relative to the tidal and reel forcing that the strain balances (the acceleration
+    # at zero strain, 3.5e-6 1/s^2 here): a converged root leaves round-off only
+    # (measured: exactly 0); 1e-12 of the forcing would flag a stalled iteration.
+    assert abs(float(axial)) < 1e-12 * abs(float(unstretched))
+    # Derivative through the Newton loop against central differences (step 1e-3 kg on
+    # 150 kg: truncation ~1e-10 relative; round-off ~1e-16 / 1e-5 ~ 1e-11).
+    gradient = float(jax.grad(strain)(150.0))
+    step = 1e-3
+    difference = (float(strain(150.0 + step)) - float(strain(150.0 - step))) / (2 * step)
+    np.testing.assert_allclose(gradient, difference, rtol=1e-7)

@@ -11,7 +11,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float
 
 from ...deployment import AbstractDeploymentLaw
@@ -21,6 +20,8 @@ from .fast import fast_accelerations
 from .forces import AbstractGeneralisedForce, ForceContext
 from .lagrangian import Prescribed, kinematics, lagrangian, local_strain, split_coordinates
 from .quadrature import end_slopes
+
+_STRAIN_NEWTON_STEPS = 8
 
 
 def coordinate_scales(num_modes: int) -> np.ndarray:
@@ -187,14 +188,23 @@ class ModalModel(eqx.Module):
             / self.system.axial_stiffness
         )
 
-        def residual(scaled_strain, _):
+        def residual(scaled_strain):
             q = jnp.zeros(n).at[0].set(pitch).at[1].set(roll).at[2].set(scaled_strain * rough)
             return self.accelerations(t, q, jnp.zeros(n))[2] / (self.orbit.mean_motion**2)
 
-        solution = optx.root_find(
-            residual, optx.Newton(rtol=1e-13, atol=1e-13), jnp.asarray(1.0), throw=False
-        )
-        return solution.value * rough
+        def newton(_, scaled_strain):
+            value, slope = jax.jvp(residual, (scaled_strain,), (jnp.ones_like(scaled_strain),))
+            return scaled_strain - value / slope
+
+        # Newton's method on the strain in units of the rough estimate (an O(1) number):
+        # the residual is Hooke's law plus small geometric terms, nearly affine, so the
+        # iteration converges quadratically from 1 and reaches round-off in 3-4 steps; 8
+        # fixed steps leave a margin. A fixed count (no convergence test) compiles one
+        # loop body and differentiates by unrolling, whose tangent converges with the
+        # iterate (Newton's map has zero derivative at the root); measured equal to the
+        # implicit-function derivative of a root finder to all printed digits.
+        scaled = jax.lax.fori_loop(0, _STRAIN_NEWTON_STEPS, newton, jnp.asarray(1.0))
+        return scaled * rough
 
     def positions(self, t, q):
         """Tether kinematics at `t` (for plotting shapes and drag models)."""
