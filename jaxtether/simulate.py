@@ -152,6 +152,101 @@ def solve(
     )
 
 
+class _SwitchTimeMap(eqx.Module):
+    """Physical time $t(\\tau) = \\tau + \\delta(\\tau)$ of the integration variable $\\tau$ (s).
+
+    $\\delta$ is piecewise linear in $\\tau$ with knots at 0, at the law's switch times
+    inside the run held constant ($\\tau_j$), and at the final time, and
+    $\\delta(\\tau_j) = t_j(p) - \\tau_j$, $\\delta = 0$ at both ends: zero in value, with
+    the tangent of each switch time (docs/physics.md, "Switch times under
+    differentiation", eq. S1). So $t = \\tau$ and $dt/d\\tau = 1$ bit for bit, while a
+    derivative sees every switch move with the parameters and the steps stay put.
+
+    **Fields:** `knots` $\\tau_k$ (s), non-decreasing, no tangent; `displacement`
+    $\\delta(\\tau_k)$ (s), zero in value.
+    """
+
+    knots: Float[Array, " knots"]
+    displacement: Float[Array, " knots"]
+
+    @classmethod
+    def of(cls, switch_times: Float[Array, " switches"], duration: Float[Array, ""]):
+        held = jax.lax.stop_gradient(switch_times)
+        end = jax.lax.stop_gradient(duration)
+        # A switch outside the run moves nothing inside it: it becomes a knot at 0 with no
+        # displacement. (At 0 rather than at the end, because the last stage of the last
+        # step lies exactly on the end knot and must see the segment below it.)
+        inside = (held > 0.0) & (held < end)
+        knots = jnp.where(inside, held, 0.0)
+        moved = jnp.where(inside, switch_times - held, 0.0)
+        order = jnp.argsort(knots)
+        zero = jnp.zeros((1,))
+        return cls(
+            jnp.concatenate([zero, knots[order], end[None]]),
+            jnp.concatenate([zero, moved[order], zero]),
+        )
+
+    def shift(self, tau):
+        """$\\delta(\\tau)$ (s) and its slope $d\\delta/d\\tau$ at `tau` (s)."""
+        # The segment whose left knot is the last one at or before tau: a step that ends
+        # at prevbefore(tau_j) (diffrax's jump_ts) stays in the segment below tau_j.
+        last = self.knots.shape[0] - 2
+        segment = jnp.clip(jnp.searchsorted(self.knots, tau, side="right") - 1, 0, last)
+        left, right = self.knots[segment], self.knots[segment + 1]
+        width = right - left
+        # Coincident knots (equal switches, or those moved to 0) make empty segments, which
+        # the search skips and no stage lies inside.
+        slope = (self.displacement[segment + 1] - self.displacement[segment]) / jnp.where(
+            width > 0, width, 1.0
+        )
+        return self.displacement[segment] + (tau - left) * slope, slope
+
+    def __call__(self, tau):
+        """$t(\\tau)$ (s) and $dt/d\\tau$ (dimensionless) at `tau` (s)."""
+        shift, slope = self.shift(tau)
+        return tau + shift, 1.0 + slope
+
+
+def _transformed_vector_field(tau, y, args):
+    # dy/dtau = f(t(tau), y) dt/dtau (docs/physics.md eq. S2).
+    model, time_map = args
+    t, rate = time_map(tau)
+    return model.vector_field(t, y) * rate
+
+
+@eqx.filter_custom_jvp
+def _at_physical_times(ys, times, model, time_map):
+    """The saved states at the physical times `times` (s), from those at $\\tau$ = `times`.
+
+    The value is `ys` itself ($t = \\tau$); the tangent adds the first-order shift
+    $y(\\tau(t)) = y(t) - \\delta(t)\\,dy/d\\tau$ (docs/physics.md eq. S3). A custom JVP, so
+    that a run that is not differentiated does not pay for the vector field at the saves.
+    """
+    return ys
+
+
+@_at_physical_times.def_jvp
+def _at_physical_times_jvp(primals, tangents):
+    ys, times, model, time_map = primals
+    ys_tangent, _, _, map_tangent = tangents
+    if ys_tangent is None:
+        ys_tangent = jnp.zeros_like(ys)
+    if map_tangent is None or map_tangent.displacement is None:
+        return ys, ys_tangent
+    # delta is linear in the displacement at the knots, so its tangent at the saves is
+    # the same interpolation of the displacement's tangent (knots have no tangent). The
+    # rule must stay linear in the tangents (reverse mode transposes it), so non-finite
+    # saves of a failed solve are cleaned in the primal quantities only: otherwise a
+    # zero cotangent times inf would give NaN.
+    times = jnp.where(jnp.isfinite(times), times, 0.0)
+    rates = jax.vmap(lambda t, y: _transformed_vector_field(t, y, (model, time_map)))(times, ys)
+    rates = jnp.where(jnp.isfinite(rates), rates, 0.0)
+    shift_map = _SwitchTimeMap(time_map.knots, map_tangent.displacement)
+    shift = jax.vmap(lambda t: shift_map.shift(t)[0])(times)
+    correction = shift[:, None] * rates
+    return ys, ys_tangent - correction
+
+
 @eqx.filter_jit
 def _solve(
     model,
@@ -174,20 +269,34 @@ def _solve(
     y0 = model.pack(q0, qdot0)
     save_times = jnp.linspace(0.0, duration, num_saves)
     switch_times = model.law.switch_times
-    # Step onto the law's switches, where L_dot or L_ddot jumps (a shape is static,
-    # so a law without switches simply has none).
+    has_switches = switch_times.shape[0] > 0  # a shape is static
+    # Step onto the law's switches, where L_dot or L_ddot jumps. The switches move with
+    # the law's parameters. Integrated in t, their motion would reach the derivative
+    # only through diffrax's step locations: the steps that land on and follow a switch
+    # move with it, which is right at the step ends but not at the saves, dense output
+    # inside moved steps whose tangent no error estimate controls (up to 12 % of the
+    # strain's tangent in the check case of tests/test_optimise.py, at any rtol);
+    # holding the steps instead misses the jump of the vector field, an O(1) error. So
+    # the ODE is integrated in tau, in which the switches and every step stay put and
+    # t(tau) carries the motion (docs/physics.md, "Switch times under differentiation").
+    if has_switches:
+        time_map = _SwitchTimeMap.of(switch_times, duration)
+        term = diffrax.ODETerm(_transformed_vector_field)
+        args = (model, time_map)
+        jump_ts = jax.lax.stop_gradient(switch_times)
+    else:
+        term, args, jump_ts = diffrax.ODETerm(_vector_field), model, None
     controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol),
-        jump_ts=switch_times if switch_times.shape[0] > 0 else None,
+        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=jump_ts
     )
     solution = diffrax.diffeqsolve(
-        diffrax.ODETerm(_vector_field),
+        term,
         solver,
         t0=0.0,
         t1=duration,
         dt0=None,
         y0=y0,
-        args=model,
+        args=args,
         saveat=diffrax.SaveAt(ts=save_times),
         stepsize_controller=controller,
         max_steps=max_steps,
@@ -195,6 +304,9 @@ def _solve(
         progress_meter=progress_meter,
         throw=False,
     )
+    if has_switches:
+        ys = _at_physical_times(solution.ys, solution.ts, model, time_map)
+        solution = eqx.tree_at(lambda s: s.ys, solution, ys)
     return _result(model, solution)
 
 

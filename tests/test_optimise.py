@@ -21,16 +21,20 @@ import jaxtether as jt
 from jaxtether import optimise as jo
 from jaxtether.optimise import config as configuration
 
-# Central differences with step H = 1e-4 on O(1) parameters (log-ratios, Chebyshev
-# coefficients): truncation error ~ H^2 |third derivative| / 6, below 1e-7 relative,
-# and integration noise ~ rtol / H ~ 1e-7. The plain objective of every law agrees to
-# the 1e-5 (measured 1e-6 or better; PLAIN_RTOL). The robust objective, batched
-# by vmap over two systems, differs by 1.4e-5 of the gradient norm in the c and L2
-# components, the same at rtol 1e-10 and 1e-11, so it is not integration error;
-# docs/optimisation.md records it as open. ROBUST_RTOL bounds it with a factor of 3.
-FD_STEP = 1e-4
+# Central differences with step H = 1e-5 on O(1) parameters (log-ratios, Chebyshev
+# coefficients). Their truncation error H^2 |third derivative| / 6 is not small for these
+# objectives: the active tension floor follows the axial ringing excited at the switches.
+# At H = 1e-4 it was 1.4e-5 of the gradient norm (robust objective, c component) and
+# 5e-6 (fixed-end), falling as H^2 (7e-7 and 4e-7 at 3e-5); at H = 1e-5 it is ~1e-7, and
+# the integration noise of the differences (rtol 1e-11 / H ~ 1e-6 at worst) measured
+# below 1e-7. Forward mode then agrees with them to 3e-8 (robust), 4e-8 (fixed-end),
+# 9e-9 (free combination) and 5e-8 (Chebyshev) of the gradient norm, so the issue's
+# 1e-5 holds for every objective with a margin of 100. (Before the switch times moved
+# the integration's time variable, jaxtether/simulate.py, the fixed-end gradient was
+# off by 2.2e-3 at any rtol; docs/optimisation.md.)
+FD_STEP = 1e-5
 PLAIN_RTOL = 1e-5
-ROBUST_RTOL = 5e-5
+ROBUST_RTOL = 1e-5
 TEST_RTOL = 1e-11
 
 ORBIT = jt.KeplerOrbit.circular(220e3)
@@ -302,18 +306,9 @@ def test_optimiser_decreases_and_resumes(robust, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "kind",
-    [
-        "combination",
-        # Open: forward mode and central differences differ by 2e-3 relative for this
-        # parametrisation (measured at L1 = 1.1 and 1.125 km), while the same law with
-        # free (c, L1, L2) agrees to 1e-6; docs/optimisation.md. Strict, so that a fix
-        # shows up as an unexpected pass.
-        pytest.param(
-            "fixed-end",
-            marks=pytest.mark.xfail(strict=True, reason="open: 2e-3 gradient mismatch"),
-        ),
-        "chebyshev",
-    ],
+    # Fixed-end moves both switch times with its one parameter, the case that exposed
+    # the derivative through moving switches (2.2e-3 before; jaxtether/simulate.py).
+    ["combination", "fixed-end", "chebyshev"],
 )
 def test_plain_gradient_matches_central_differences(kind):
     if kind == "combination":

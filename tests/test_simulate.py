@@ -125,3 +125,43 @@ def test_progress_bar_leaves_results_unchanged(capsys):
     shown = jt.simulate(SYSTEM, ORBIT, _law(5e-4), duration=DURATION, num_saves=50, progress=True)
     np.testing.assert_array_equal(np.asarray(plain.coordinates), np.asarray(shown.coordinates))
     assert "100.00%" in capsys.readouterr().err
+
+
+# A combination law scaled down so that both switches (t1 = 94 s, t2 = 200 s) fall early
+# in a 400 s run: the jump of L_ddot at t2 (0 to -c^2 L1) rings the axial mode.
+SWITCHING_RATE, FIRST_SWITCH, SECOND_SWITCH = 1.25e-3, 1.125e3, 1.275e3  # 1/s, m, m
+
+
+@eqx.filter_jit
+def _strain_history(second_switch_length):
+    law = jt.CombinationLaw(1e3, SWITCHING_RATE, FIRST_SWITCH, second_switch_length)
+    model = jt.ModalModel(SYSTEM, ORBIT, law)
+    result = jt.solve(
+        model,
+        jt.TetherState(1),
+        400.0,
+        num_saves=21,
+        rtol=1e-10,
+        atol=1e-10,
+        adjoint=diffrax.ForwardMode(),
+    )
+    return result.strain
+
+
+def test_forward_derivative_through_a_moving_switch_matches_differences():
+    # L2 moves only the second switch, t2 = t1 + (L2 - L1) / (c L1), and the third phase
+    # after it, so the strain history is flat in L2 before t2 and rings after it.
+    second = jnp.asarray(SECOND_SWITCH)
+    _, tangent = eqx.filter_jit(lambda x: jax.jvp(_strain_history, (x,), (jnp.ones(()),)))(second)
+    step = 1e-3  # m
+    differences = (_strain_history(second + step) - _strain_history(second - step)) / (2 * step)
+    scale = float(jnp.max(jnp.abs(tangent)))
+    assert scale > 1e-7  # per metre of L2: the switch's motion matters
+    # Measured 4e-7 of the largest tangent (truncation of the differences at this step
+    # ~2e-8, the rest their integration noise at rtol 1e-10). Integrated in t rather than
+    # in the switch-fixed time (jaxtether/simulate.py), the derivative at the saves after
+    # t2 was off by 5e-5 at this rtol (1e-3 at rtol 1e-8), not shrinking with rtol: the
+    # bound 1e-5 passes the one by a factor of 25 and fails the other by 5.
+    np.testing.assert_allclose(
+        np.asarray(tangent), np.asarray(differences), rtol=0, atol=1e-5 * scale
+    )
