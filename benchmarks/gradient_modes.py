@@ -7,7 +7,7 @@ Usage (from the repository root):
     python benchmarks/gradient_modes.py --orbits 6 --json out.json
 
 For one objective through the nonlinear flexible model (N modes, Fig. 2(a) setting) it
-times, after compilation, the median of a few calls of:
+times, after compilation, the best of several calls (`--repeats`) of:
 
 - one forward simulation with the objective (the unit);
 - forward mode: `jax.jacfwd` through `diffrax.ForwardMode` (K tangents, vmapped);
@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import time
 
 import diffrax
@@ -38,10 +37,11 @@ from jaxtether.optimise.config import PAPER_LAW, paper_deadline
 
 
 def machine() -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (
-        f"{platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores "
-        f"(shared with other jobs when measured), Python {platform.python_version()}, "
-        f"jax {jax.__version__}, diffrax {diffrax.__version__}"
+        f"{platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, jax {jax.__version__}, "
+        f"diffrax {diffrax.__version__}; load average {load:.1f} at the start"
     )
 
 
@@ -54,7 +54,8 @@ def timed(function, repeats):
         start = time.perf_counter()
         value = jax.block_until_ready(function())
         times.append(time.perf_counter() - start)
-    return statistics.median(times), first, value
+    # The best, not the median: the machine may be shared, and noise only adds time.
+    return min(times), first, value
 
 
 def main(argv=None) -> int:
@@ -64,9 +65,10 @@ def main(argv=None) -> int:
     parser.add_argument("--num-modes", type=int, default=2)
     parser.add_argument("--orbits", type=float, default=1.0)
     parser.add_argument("--rtol", type=float, default=1e-7)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", help="also write the numbers to this file")
     arguments = parser.parse_args(argv)
+    described = machine()  # before the runs load the machine
 
     orbit = jt.KeplerOrbit.circular(220e3)
     initial, final = PAPER_LAW["initial_length"], PAPER_LAW["first"] + PAPER_LAW["second"]
@@ -121,22 +123,22 @@ def main(argv=None) -> int:
     }
     rows = {}
     for name, function in cases.items():
-        median, first, value = timed(function, arguments.repeats)
-        rows[name] = dict(median_s=median, compile_and_first_s=first, value=value)
-        print(f"{name}: {median:.3f} s (first call {first:.1f} s)", flush=True)
+        best, first, value = timed(function, arguments.repeats)
+        rows[name] = dict(best_s=best, compile_and_first_s=first, value=value)
+        print(f"{name}: {best:.3f} s (first call {first:.1f} s)", flush=True)
 
-    unit = rows["forward run (objective only)"]["median_s"]
+    unit = rows["forward run (objective only)"]["best_s"]
     reference = np.asarray(rows["forward mode (jacfwd, ForwardMode)"]["value"][1])
     lines = [
-        f"Machine: {machine()}.",
+        f"Machine: {described}.",
         f"Problem: {arguments.law} law, K = {k} parameters, N = {arguments.num_modes}, "
         f"{arguments.orbits:g} orbits, rtol = {arguments.rtol:g}, Dopri8.",
         "",
-        "| evaluation | median (s) | x forward run | compile + first call (s) | "
+        "| evaluation | best (s) | x forward run | compile + first call (s) | "
         "max rel. gradient difference vs forward mode |",
         "|---|---|---|---|---|",
     ]
-    record = dict(machine=machine(), arguments=vars(arguments), rows={})
+    record = dict(machine=described, arguments=vars(arguments), rows={})
     for name, row in rows.items():
         if name.startswith("forward run"):
             difference = "-"
@@ -144,12 +146,12 @@ def main(argv=None) -> int:
             gradient = np.asarray(row["value"][1])
             difference = f"{np.max(np.abs(gradient - reference)) / np.linalg.norm(reference):.1e}"
         lines.append(
-            f"| {name} | {row['median_s']:.3f} | {row['median_s'] / unit:.2f} | "
+            f"| {name} | {row['best_s']:.3f} | {row['best_s'] / unit:.2f} | "
             f"{row['compile_and_first_s']:.1f} | {difference} |"
         )
         record["rows"][name] = dict(
-            median_s=row["median_s"],
-            ratio=row["median_s"] / unit,
+            best_s=row["best_s"],
+            ratio=row["best_s"] / unit,
             compile_and_first_s=row["compile_and_first_s"],
             gradient_difference=difference,
         )

@@ -9,10 +9,12 @@ points, rtol = atol = 1e-8, Dopri8) with a N(0, 0.01 rad) initial pitch:
 - `SciPy loop`: `scipy.integrate.solve_ivp` (DOP853, same tolerances on the same scaled
   state) calling the jitted vector field, over `--scipy` runs;
 - `vmap, 2 host devices`: the chunk split over two XLA host devices
-  (`--xla_force_host_platform_device_count=2`), in a subprocess.
+  (`--xla_force_host_platform_device_count=2`), in a subprocess;
+- `Dask`: a LocalCluster of 2 single-threaded worker processes, 2 chunks each, after
+  one untimed chunk per worker.
 
-Run: `python benchmarks/montecarlo_throughput.py` (prints a Markdown table; about 15 to
-30 minutes on a 2-core machine). The measured table and what it means are in
+Run: `python benchmarks/montecarlo_throughput.py [--json FILE]` (prints a Markdown
+table; about 6 minutes on a 2-core machine). The measured table and what it means are in
 `docs/montecarlo.md`, section "Throughput".
 """
 
@@ -57,6 +59,49 @@ def time_vmap(num_modes, batch, orbits, devices=1):
     second = time.perf_counter() - start
     assert summary["succeeded"].all(), "a benchmark run failed"
     return {"compile_s": first - second, "runs_per_s": batch / second, "wall_s": second}
+
+
+def _warm_worker(config):
+    # Runs on each worker (client.run): compile and run one chunk there, untimed.
+    from jaxtether.montecarlo.runner import simulate_chunk
+
+    simulate_chunk(config, 0)
+    return True
+
+
+def time_dask(num_modes, batch, orbits, workers=2, chunks_per_worker=2):
+    """Runs per second over a LocalCluster of `workers` single-threaded worker processes.
+
+    Every worker first compiles and runs one chunk (untimed); then
+    `workers * chunks_per_worker` chunks of `batch` runs are timed end to end.
+    """
+    from jaxtether.montecarlo import MonteCarloConfig, Normal
+    from jaxtether.montecarlo.cluster import dask_client, run_chunks_dask
+
+    num_chunks = workers * chunks_per_worker
+    config = MonteCarloConfig(
+        case="fig2a",
+        num_modes=num_modes,
+        orbits=orbits,
+        num_runs=batch * num_chunks,
+        chunk_size=batch,
+        num_saves=241,
+        trace_points=121,
+        seed=0,
+        uncertainties={"pitch": Normal(0.0, 0.01)},
+    )
+    client, cluster = dask_client(workers=workers)
+    try:
+        client.run(_warm_worker, config)
+        results = {}
+        start = time.perf_counter()
+        run_chunks_dask(config, range(num_chunks), results.__setitem__, client)
+        wall = time.perf_counter() - start
+    finally:
+        client.close()
+        cluster.close()
+    assert len(results) == num_chunks
+    return {"runs_per_s": batch * num_chunks / wall, "wall_s": wall, "workers": workers}
 
 
 def _model_and_states(num_modes, count, orbits):
@@ -173,6 +218,7 @@ def main(argv=None):
     parser.add_argument("--no-devices", action="store_true")
     parser.add_argument("--child", action="store_true")
     parser.add_argument("--num-modes", type=int, default=2)
+    parser.add_argument("--json", help="also write the numbers to this file")
     arguments = parser.parse_args(argv)
     import jaxtether  # noqa: F401  (enables float64)
 
@@ -193,7 +239,9 @@ def main(argv=None):
             else time_two_devices(num_modes, arguments.batch, arguments.orbits)
         )
         print(f"N = {num_modes}: two devices {two}", flush=True)
-        rows.append((num_modes, vmap, loop, scipy, two))
+        dask = time_dask(num_modes, arguments.batch, arguments.orbits)
+        print(f"N = {num_modes}: Dask, 2 worker processes {dask}", flush=True)
+        rows.append((num_modes, vmap, loop, scipy, two, dask))
     print()
     print(
         f"Fig. 2(a), {arguments.orbits:g} orbits, Dopri8, rtol = atol = 1e-8; batch "
@@ -201,17 +249,36 @@ def main(argv=None):
     )
     print()
     print(
-        "| N | vmap batch | vmap, 2 host devices | jit loop | SciPy loop (DOP853) "
-        "| vmap / SciPy | vmap / jit loop | vmap compile (s) |"
+        "| N | vmap batch | vmap, 2 host devices | Dask, 2 processes | jit loop "
+        "| SciPy loop (DOP853) | vmap / SciPy | Dask / SciPy | vmap compile (s) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    for num_modes, vmap, loop, scipy, two in rows:
+    print("|---|---|---|---|---|---|---|---|---|")
+    for num_modes, vmap, loop, scipy, two, dask in rows:
         two_text = "-" if two is None else f"{two['runs_per_s']:.3f}"
         print(
-            f"| {num_modes} | {vmap['runs_per_s']:.3f} | {two_text} | {loop['runs_per_s']:.3f} "
-            f"| {scipy['runs_per_s']:.4f} | {vmap['runs_per_s'] / scipy['runs_per_s']:.0f}x "
-            f"| {vmap['runs_per_s'] / loop['runs_per_s']:.2f}x | {vmap['compile_s']:.0f} |"
+            f"| {num_modes} | {vmap['runs_per_s']:.3f} | {two_text} | {dask['runs_per_s']:.3f} "
+            f"| {loop['runs_per_s']:.3f} | {scipy['runs_per_s']:.4f} "
+            f"| {vmap['runs_per_s'] / scipy['runs_per_s']:.0f}x "
+            f"| {dask['runs_per_s'] / scipy['runs_per_s']:.0f}x | {vmap['compile_s']:.0f} |"
         )
+    if arguments.json:
+        record = dict(
+            machine=machine(),
+            arguments=vars(arguments),
+            rows=[
+                dict(
+                    num_modes=n,
+                    vmap=vmap,
+                    jit_loop=loop,
+                    scipy_loop=scipy,
+                    two_devices=two,
+                    dask=dask,
+                )
+                for n, vmap, loop, scipy, two, dask in rows
+            ],
+        )
+        with open(arguments.json, "w") as file:
+            json.dump(record, file, indent=2)
 
 
 if __name__ == "__main__":

@@ -52,7 +52,12 @@ def _looped(vector_field, evaluations):
 
 
 def _reference_vector_field(model, t, y):
-    return model.vector_field(t, y)
+    # ModalModel.vector_field itself uses the closed form; the reference is the autodiff
+    # path, packed the same way.
+    q, qdot = model.unpack(y)
+    qddot = model.reference_accelerations(t, q, qdot)
+    scales = model.scales
+    return jnp.concatenate([qdot / scales, qddot / (model.orbit.mean_motion * scales)])
 
 
 def measure(num_modes, evaluations=2000, repeats=5):
