@@ -7,9 +7,11 @@ Usage (from the repository root):
 All three laws start at 1 km and end at 100 km. The paper's law (c = 5e-4 1/s,
 L1 = 10 km, L2 = 90 km) reaches 99 % of 100 km at t99 = 25 210 s; the optimised
 combination law keeps L1 + L2 = 100 km and the same t99 exactly (`FixedEndCombination`),
-and the Chebyshev law reaches 100 km exactly at that t99 (so 99 % earlier). No drag.
-The optimisation runs the nonlinear flexible model with N modes per plane (default 2);
-the optimum is then re-simulated with N = 4 and rtol = 1e-10 to show that the
+and the Chebyshev law reaches 100 km exactly at that t99 (so 99 % earlier). No drag,
+or with `--drag` the aerodynamic drag of Fig. 2(c) (`jaxtether/missions/fig2c.toml`:
+rotating air, eq. (6b) fitted over 120-140 km; docs/drag.md) in both the optimisation
+and the verification. The optimisation runs the nonlinear flexible model with N modes
+per plane (default 2); the optimum is then re-simulated with N = 4 and rtol = 1e-10 to show that the
 improvement is physical. Writes a figure, the table (Markdown and JSON) and the
 optimisation histories to --out, and prints the table.
 """
@@ -41,7 +43,7 @@ def objective() -> jo.Objective:
     )
 
 
-def problem(parametrisation, num_modes, orbits, rtol, num_saves) -> jo.DeploymentProblem:
+def problem(parametrisation, num_modes, orbits, rtol, num_saves, forces=()) -> jo.DeploymentProblem:
     orbit = jt.KeplerOrbit.circular(220e3)
     return jo.DeploymentProblem(
         jt.TetherSystem.shuttle_subsatellite(num_modes=num_modes),
@@ -53,6 +55,7 @@ def problem(parametrisation, num_modes, orbits, rtol, num_saves) -> jo.Deploymen
         num_saves=num_saves,
         max_steps=100_000,
         mode="forward",
+        forces=forces,
     )
 
 
@@ -94,6 +97,7 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, default=12)
     parser.add_argument("--verify-modes", type=int, default=4)
     parser.add_argument("--verify-rtol", type=float, default=1e-10)
+    parser.add_argument("--drag", action="store_true", help="with the drag of Fig. 2(c)")
     arguments = parser.parse_args(argv)
     out = pathlib.Path(arguments.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -102,6 +106,8 @@ def main(argv=None) -> int:
     final = PAPER_LAW["first"] + PAPER_LAW["second"]
     deadline = paper_deadline(0.99)
     size = (arguments.num_modes, arguments.orbits, arguments.rtol, arguments.saves)
+    forces = jt.cases.mission("fig2c").forces if arguments.drag else ()
+    setting = "with the drag of Fig. 2(c)" if arguments.drag else "no drag"
 
     fixed_end = jo.FixedEndCombination(initial, final, deadline, 0.99)
     chebyshev = jo.ChebyshevParametrisation(initial, final, deadline, arguments.coefficients)
@@ -113,7 +119,7 @@ def main(argv=None) -> int:
         print(f"-- optimising the {name} law", flush=True)
         began = time.perf_counter()
         outcome = jo.optimise(
-            problem(parametrisation, *size),
+            problem(parametrisation, *size, forces),
             start,
             iterations=arguments.iterations,
             history=out / f"history_{name}.jsonl",
@@ -136,7 +142,7 @@ def main(argv=None) -> int:
     }
     table, verify, results = [], [], {}
     for name, (parametrisation, z) in laws.items():
-        coarse = jo.loop.simulation_result(problem(parametrisation, *size), z)
+        coarse = jo.loop.simulation_result(problem(parametrisation, *size, forces), z)
         fine = jo.loop.simulation_result(
             problem(
                 parametrisation,
@@ -144,6 +150,7 @@ def main(argv=None) -> int:
                 arguments.orbits,
                 arguments.verify_rtol,
                 2 * arguments.saves,
+                forces,
             ),
             z,
         )
@@ -175,6 +182,7 @@ def main(argv=None) -> int:
         )
 
     lines = [
+        f"Fig. 2(a) case, {setting}. "
         f"Verified with N = {arguments.verify_modes}, rtol = {arguments.verify_rtol:g}; "
         f"optimised with N = {arguments.num_modes}, rtol = {arguments.rtol:g}.",
         "",
@@ -224,7 +232,7 @@ def main(argv=None) -> int:
     for axis in axes:
         axis.grid(alpha=0.3)
     figure.suptitle(
-        f"Fig. 2(a) case, no drag: same final length and t99; N = {arguments.verify_modes}"
+        f"Fig. 2(a) case, {setting}: same final length and t99; N = {arguments.verify_modes}"
     )
     figure.tight_layout()
     figure.savefig(out / "optimise_deployment.png", dpi=120)

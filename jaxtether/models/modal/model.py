@@ -115,7 +115,7 @@ class ModalModel(eqx.Module):
 
         `reference_accelerations` evaluates the same equations by automatic
         differentiation of the Lagrangian; `tests/test_fast_rhs.py` holds the two equal to
-        1e-12 relative (measured 2e-15), and the closed form is 3-8x cheaper
+        1e-12 relative (measured 2e-15), and the closed form is 2.6-6x cheaper
         (`benchmarks/rhs_speed.py`).
         """
         return fast_accelerations(self, t, q, qdot)
