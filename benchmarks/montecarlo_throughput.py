@@ -224,7 +224,8 @@ def main(argv=None):
 
     if arguments.child:
         return _child(arguments)
-    print(f"Machine: {machine()}; JAX {__import__('jax').__version__}.", flush=True)
+    described = machine()  # the load average before the runs, as the label says
+    print(f"Machine: {described}; JAX {__import__('jax').__version__}.", flush=True)
     rows = []
     for num_modes in arguments.modes:
         vmap = time_vmap(num_modes, arguments.batch, arguments.orbits)
@@ -263,7 +264,7 @@ def main(argv=None):
         )
     if arguments.json:
         record = dict(
-            machine=machine(),
+            machine=described,
             arguments=vars(arguments),
             rows=[
                 dict(
