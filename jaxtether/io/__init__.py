@@ -8,6 +8,7 @@ from .mission import MissionError as MissionError
 from .mission import dumps_mission as dumps_mission
 from .mission import load_mission as load_mission
 from .mission import loads_mission as loads_mission
+from .mission import resolve_mission as resolve_mission
 from .mission import save_mission as save_mission
 from .tables import extrema as extrema
 from .tables import write_csv as write_csv

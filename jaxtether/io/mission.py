@@ -521,6 +521,33 @@ def load_mission(path) -> Mission:
     return loads_mission(text)
 
 
+def resolve_mission(reference: str, relative_to=None) -> Mission:
+    """The mission a job config names by its top-level `mission = "..."` key.
+
+    `reference` is a path to a mission file, relative to the directory of the config file
+    `relative_to` (or to the working directory when `relative_to` is None), or the name of
+    a shipped case (`"fig2a"`, see `jaxtether.cases.names()`). A path is tried first, so a
+    user's own `fig2a.toml` beside the config wins over the shipped case of that name.
+    """
+    if not isinstance(reference, str) or not reference:
+        raise MissionError(
+            f"mission = {reference!r}: give the path of a mission file (relative to the "
+            "config file) or the name of a shipped case"
+        )
+    base = pathlib.Path(relative_to).parent if relative_to is not None else pathlib.Path()
+    path = base / reference
+    if path.is_file():
+        return load_mission(path)
+    from .. import cases
+
+    if reference in cases.names():
+        return cases.mission(reference)
+    raise MissionError(
+        f"mission = {reference!r}: no file {path} and no shipped case of that name "
+        f"(shipped cases: {', '.join(cases.names())})"
+    )
+
+
 def dumps_mission(mission: Mission) -> str:
     """The mission's normalised table as TOML (defaults written out)."""
     return tomli_w.dumps(mission.table)
