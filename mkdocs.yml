@@ -25,7 +25,7 @@ nav:
   - Closed-form degenerate case: analytic.md
   - Aerodynamic drag: drag.md
   - Lumped-mass cross-check: validation.md
-  - Deployment-law optimisation: optimisation.md
+  - Deployment-law design: optimisation.md
   - Monte Carlo: montecarlo.md
   - Mission files: missions.md
   - Benchmarks: benchmarks.md

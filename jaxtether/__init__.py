@@ -21,6 +21,7 @@ from .atmosphere import ScaledAtmosphere as ScaledAtmosphere  # noqa: E402
 from .atmosphere import fit_exponential as fit_exponential  # noqa: E402
 from .atmosphere import geodetic_altitude as geodetic_altitude  # noqa: E402
 from .deployment import AbstractDeploymentLaw as AbstractDeploymentLaw  # noqa: E402
+from .deployment import ChebyshevRateLaw as ChebyshevRateLaw  # noqa: E402
 from .deployment import CombinationLaw as CombinationLaw  # noqa: E402
 from .deployment import ExponentialLaw as ExponentialLaw  # noqa: E402
 from .deployment import FixedLength as FixedLength  # noqa: E402

@@ -233,24 +233,22 @@ def main(argv=None) -> int:
     optimise = commands.add_parser(
         "optimise",
         help="optimise a deployment law through the simulation (L-BFGS)",
-        description="Gradient-based deployment-law optimisation from a TOML config "
-        "(format: docs/optimisation.md); the history is written each iteration and a "
-        "re-run resumes.",
+        description="Deployment-law design from a TOML config naming a mission "
+        "(format: docs/optimisation.md): the optimum, a Pareto front of peak pitch against "
+        "peak B1, verification at higher fidelity, DIR/optimised.toml for jaxtether run. "
+        "The history is written each iteration and a re-run resumes.",
     )
-    optimise.add_argument("config", help="TOML config (docs/optimisation.md)")
-    optimise.add_argument("--out", required=True, help="output directory (created if missing)")
-    optimise.add_argument("--iterations", type=int, help="override [optimiser] iterations")
+    from .optimise import command as optimise_command
+
+    optimise_command.build_parser(optimise)
     arguments = parser.parse_args(argv)
     if arguments.command == "montecarlo":
         return montecarlo_command.run(arguments)
-    if arguments.command == "optimise":
-        from .optimise.command import main as optimise_main
-
-        extra = [] if arguments.iterations is None else ["--iterations", str(arguments.iterations)]
-        return optimise_main([arguments.config, "--out", arguments.out, *extra])
     if not arguments.no_cache:
         errors_as_nan()
         enable_compilation_cache()
+    if arguments.command == "optimise":
+        return optimise_command.run(arguments)
     if arguments.command == "reproduce":
         return _reproduce(arguments)
     if arguments.command == "run":

@@ -62,6 +62,11 @@ def short_objective() -> jo.Objective:
             jo.ReelAccelerationLimit(2e-3, weight=10.0),
             jo.FinalLength(2.2e3, weight=10.0),
             jo.Deadline(2.2e3, 880.0, weight=10.0),
+            # The quiet-end terms over the last 300 s, and a hard bound on the true
+            # peak of B1 that the start point violates (its peak is about 0.8 m).
+            jo.Residual(0.5, "pitch", "peak", sharpness=8.0, window=300.0),
+            jo.Residual(0.5, "B1", "oscillation", sharpness=8.0, window=300.0),
+            jo.PeakBound("B1", 0.5, weight=10.0),
         )
     )
 
@@ -87,11 +92,13 @@ def uncertain_systems():
     )
 
 
-def central_differences(function, parameters):
+def central_differences(function, parameters, step=FD_STEP):
     gradient = []
     for k in range(parameters.shape[0]):
-        step = jnp.zeros_like(parameters).at[k].set(FD_STEP)
-        gradient.append((function(parameters + step) - function(parameters - step)) / (2 * FD_STEP))
+        shift = jnp.zeros_like(parameters).at[k].set(step)
+        gradient.append(
+            float(function(parameters + shift) - function(parameters - shift)) / (2 * step)
+        )
     return np.asarray(gradient)
 
 
@@ -136,6 +143,35 @@ def test_chebyshev_law_reaches_final_length_at_deadline_and_is_consistent():
     # After the deadline the reel stops, and the deadline is a switch time.
     assert float(law(30_000.0).rate) == 0.0
     np.testing.assert_allclose(np.asarray(law.switch_times), [25_000.0])
+
+
+def test_smooth_stop_law_comes_to_rest_and_its_parameter_derivatives_are_right():
+    coefficients = jnp.array([0.7, -0.4, 0.2, 0.1])
+    law = jo.ChebyshevRateLaw(1e3, 1e5, 25_000.0, coefficients, end_order=2)
+    np.testing.assert_allclose(float(law(25_000.0).length), 1e5, rtol=1e-13)
+    for t in (100.0, 7_000.0, 24_000.0):
+        rate, acceleration, history = derivatives(law, t)
+        # Same Gauss-Legendre argument as above: the window (1 - tau)^2 is a polynomial.
+        np.testing.assert_allclose(float(history.rate), float(rate), rtol=1e-10)
+        np.testing.assert_allclose(float(history.acceleration), float(acceleration), rtol=1e-9)
+    # Rate ~ (1 - tau)^2 and acceleration ~ (1 - tau) vanish at the deadline: from 1000 s
+    # to 1 s before it the window falls by 1e-6 (rate) and 1e-3 (acceleration); the
+    # smooth factor exp(series) L changes by far less than 2x over those 1000 s.
+    near, far = law(25_000.0 - 1.0), law(25_000.0 - 1_000.0)
+    assert 0 < float(near.rate) < 2e-6 * float(far.rate)
+    assert abs(float(near.acceleration)) < 2e-3 * abs(float(far.acceleration))
+    # Derivatives of L(t) with respect to the coefficients (forward mode, as the
+    # optimiser takes them) against central differences with step 1e-6: truncation
+    # error ~ 1e-12 relative, round-off ~ 1e-16 / 1e-6 = 1e-10 relative.
+    for t in (3_000.0, 15_000.0):
+        def length(c, t=t):
+            return jo.ChebyshevRateLaw(1e3, 1e5, 25_000.0, c, end_order=2)(t).length
+
+        gradient = np.asarray(jax.jacfwd(length)(coefficients))
+        reference = central_differences(length, coefficients, step=1e-6)
+        np.testing.assert_allclose(gradient, reference, rtol=1e-7, atol=1e-7 * abs(gradient).max())
+    with pytest.raises(ValueError, match="end_order = 1"):
+        jo.ChebyshevRateLaw(1e3, 1e5, 25_000.0, coefficients, end_order=1)
 
 
 # One compilation for every law of the same structure (eager calls are slow).
@@ -201,19 +237,21 @@ def test_smooth_peak_bounds_and_limit():
 # -- bad configurations are reported before any compile ----------------------------------
 
 
+FIG2A_DESIGN = {"mission": "fig2a", "law": {"family": "fixed_end_combination"}}
+
+
 def test_negative_weight_is_rejected():
     with pytest.raises(ValueError, match="PitchPeak.weight"):
         jo.PitchPeak(-1.0)
-    with pytest.raises(ValueError, match="weights must be finite and >= 0"):
-        configuration.build({"law": {"kind": "chebyshev"}, "objective": {"b1_peak": -0.1}})
+    with pytest.raises(ValueError, match="objective.peak_b1 = -0.1"):
+        configuration.build({**FIG2A_DESIGN, "objective": {"peak_b1": -0.1}})
+    with pytest.raises(ValueError, match="objective.peak_pitch = 'heavy': expected a number"):
+        configuration.build({**FIG2A_DESIGN, "objective": {"peak_pitch": "heavy"}})
 
 
 def test_impossible_deadline_is_rejected_before_compiling():
-    # 99 km at 3 m/s needs 33 000 s; a deadline of 25 210 s cannot be met.
-    config = {
-        "law": {"kind": "fixed-end-combination"},
-        "constraints": {"max_reel_speed_m_s": 3.0},
-    }
+    # 99 km at 3 m/s needs 33 000 s; the paper's t99 of 25 210 s cannot be met.
+    config = {**FIG2A_DESIGN, "constraints": {"max_reel_speed_m_per_s": 3.0}}
     with pytest.raises(ValueError, match="shorter than physically possible"):
         configuration.build(config)
     with pytest.raises(ValueError, match="shorter than physically possible"):
@@ -224,16 +262,113 @@ def test_impossible_deadline_is_rejected_before_compiling():
             jo.Objective((jo.PitchPeak(), jo.Deadline(1e5, 1e4), jo.ReelSpeedLimit(5.0))),
             2e4,
         )
-    with pytest.raises(ValueError, match="unknown keys"):
-        configuration.build({"law": {"kind": "chebyshev", "deadline": 1.0}})
+    with pytest.raises(ValueError, match="law.deadline: unknown key"):
+        configuration.build({**FIG2A_DESIGN, "law": {"deadline": 1.0}})
 
 
-def test_command_line_reports_bad_config(tmp_path, capsys):
+def test_config_takes_the_mission_and_its_law_defaults():
+    built = configuration.build({"mission": "fig2a", "law": {"num_coefficients": 3}})
+    law = built.problem.parametrisation
+    # Final length L1 + L2 and t99 of the paper's law, in closed form (eq. 15).
+    np.testing.assert_allclose(float(law.final_length), 1e5, rtol=1e-15)
+    np.testing.assert_allclose(float(law.deadline), configuration.paper_deadline(), rtol=1e-15)
+    assert law.end_order == 2 and law.num_coefficients == 3
+    # Design at N = 2, verification at N = 4 and rtol 1e-10 (the defaults).
+    assert built.problem.system.num_modes == 2
+    assert built.verify_mission.system.num_modes == 4
+    assert built.verify_mission.simulation["rtol"] == 1e-10
+    # The duration is the mission's 6 orbits.
+    np.testing.assert_allclose(float(built.problem.duration), 6 * float(ORBIT.period), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        ({"law": {}}, "mission: missing"),
+        ({"mission": "nowhere.toml"}, "no file nowhere.toml and no shipped case"),
+        ({"mission": "fig2a", "case": {"altitude_m": 2e5}}, r"\[case\]: this section is gone"),
+        ({"mission": "fig2a", "law": {"kind": "chebyshev"}}, "law.kind: renamed; use law.family"),
+        ({"mission": "fig2a", "objective": {"b1_peak": 1.0}}, "use objective.peak_b1"),
+        (
+            {"mission": "fig2a", "constraints": {"max_reel_speed_m_s": 3.0}},
+            "use constraints.max_reel_speed_m_per_s",
+        ),
+        ({"mission": "fig2a", "optimiser": {"history": "../victim.txt"}}, "plain file name"),
+        ({"mission": "fig2a", "optimiser": {"history": "/tmp/victim.txt"}}, "plain file name"),
+        ({"mission": "fig2a", "design": {"rtol": float("nan")}}, "design.rtol = nan"),
+        ({"mission": "fig2a", "design": {"num_modes": 1}}, "design.num_modes = 1"),
+        ({"mission": "fig2a", "law": {"deadline_s": 1e6}}, "not before the end of the mission"),
+        ({"mission": "fig2a", "front": {"peak_b1_m": [50.0, -1.0]}}, "front.peak_b1_m"),
+        ({"mission": "fig2a", "robust": {"num_samples": 4}}, "robust.uncertain: give at least"),
+        (
+            {"mission": "fig2a", "robust": {"uncertain": {"density_scale": {
+                "distribution": "uniform", "low": 0.5, "high": 1.5}}}},
+            "needs drag",
+        ),
+        ({"mission": "fig2a", "objective": {"peak_pitch": 0.0}}, "every weight is zero"),
+    ],
+)
+def test_bad_configs_name_the_key_and_the_fix(config, message):
+    with pytest.raises(configuration.ConfigError, match=message):
+        configuration.build(config)
+
+
+def test_command_line_reports_bad_input_before_writing(tmp_path, capsys):
+    from jaxtether.cli import main
+
     path = tmp_path / "bad.toml"
-    path.write_text('[law]\nkind = "chebyshev"\n[objective]\npitch_peak = -2.0\n')
-    # Exit status 2 and a message naming the key, with nothing traced.
-    assert jo.main([str(path), "--out", str(tmp_path / "out")]) == 2
-    assert "pitch_peak = -2.0" in capsys.readouterr().err
+    path.write_text('mission = "fig2a"\n[objective]\npeak_pitch = -2.0\n')
+    out = tmp_path / "out"
+    # Exit status 2 and a message naming the key, with nothing traced or written.
+    assert main(["optimise", str(path), "--out", str(out)]) == 2
+    assert "objective.peak_pitch = -2.0" in capsys.readouterr().err
+    assert not out.exists()
+    good = tmp_path / "good.toml"
+    good.write_text('mission = "fig2a"\n')
+    assert main(["optimise", str(good), "--out", str(out), "--iterations", "-1"]) == 2
+    assert "--iterations -1" in capsys.readouterr().err and not out.exists()
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    for target in (afile, afile / "below"):
+        assert main(["optimise", str(good), "--out", str(target)]) == 2
+        assert "is a file, not a directory" in capsys.readouterr().err
+    (tmp_path / "bytes.toml").write_bytes(b'mission = "\xff"\n')
+    assert main(["optimise", str(tmp_path / "bytes.toml"), "--out", str(out)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+
+
+def test_resume_refuses_another_design_and_a_damaged_history(tmp_path, capsys):
+    from jaxtether.cli import main
+    from jaxtether.optimise import command
+
+    first = tmp_path / "first.toml"
+    first.write_text('mission = "fig2a"\n[objective]\npeak_b1 = 0.05\n')
+    other = tmp_path / "other.toml"
+    other.write_text('mission = "fig2a"\n[objective]\npeak_b1 = 5.0\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    built = configuration.build(configuration.load(first), first)
+    (out / command.RECORD).write_text(json.dumps({"fingerprint": built.fingerprint}))
+    record = {"iteration": 0, "parameters": [0.0] * 6, "gradient": [0.0] * 6, "value": 1.0}
+    (out / "history.jsonl").write_text(json.dumps(record) + "\n")
+    # A different objective weight is a different design: refused before anything runs.
+    assert main(["optimise", str(other), "--out", str(out)]) == 2
+    assert "history of a different design" in capsys.readouterr().err
+    # No record of the design at all: refused too.
+    (out / command.RECORD).unlink()
+    assert main(["optimise", str(first), "--out", str(out)]) == 2
+    assert "no readable design.json" in capsys.readouterr().err
+    # A damaged line in the middle of the history is reported, not dropped silently.
+    (out / "history.jsonl").write_text(
+        json.dumps(record) + "\n{damaged\n" + json.dumps(record) + "\n"
+    )
+    with pytest.raises(jo.HistoryError, match="line 2 of 3 is not a valid record"):
+        jo.read_history(out / "history.jsonl")
+    # A record with the wrong number of parameters (another law family) is refused.
+    (out / "history.jsonl").write_text(json.dumps(record) + "\n")
+    problem = configuration.build({"mission": "fig2a", "law": {"num_coefficients": 4}}).problem
+    with pytest.raises(jo.HistoryError, match="6 parameters, the problem 4"):
+        jo.optimise(problem, jnp.zeros(4), iterations=1, history=out / "history.jsonl")
 
 
 # -- gradients through the simulation -----------------------------------------------------
@@ -308,7 +443,7 @@ def test_optimiser_decreases_and_resumes(robust, tmp_path):
     "kind",
     # Fixed-end moves both switch times with its one parameter, the case that exposed
     # the derivative through moving switches (2.2e-3 before; jaxtether/simulate.py).
-    ["combination", "fixed-end", "chebyshev"],
+    ["combination", "fixed-end", "chebyshev", "chebyshev-smooth-stop"],
 )
 def test_plain_gradient_matches_central_differences(kind):
     if kind == "combination":
@@ -321,7 +456,8 @@ def test_plain_gradient_matches_central_differences(kind):
         parametrisation = jo.FixedEndCombination(1e3, 2.4e3, 880.0, 0.8)
         start = parametrisation.parameters_of(1.125e3)
     else:
-        parametrisation = jo.ChebyshevParametrisation(1e3, 2.2e3, 880.0, 3)
+        end_order = 2 if kind == "chebyshev-smooth-stop" else 0
+        parametrisation = jo.ChebyshevParametrisation(1e3, 2.2e3, 880.0, 3, end_order)
         start = jnp.array([0.3, -0.2, 0.1])
     problem = short_problem(parametrisation)
     value, gradient, _ = jo.value_and_grad(problem, start)

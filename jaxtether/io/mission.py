@@ -17,7 +17,13 @@ import numpy as np
 import tomli_w
 
 from ..constants import EARTH_EQUATORIAL_RADIUS
-from ..deployment import CombinationLaw, ExponentialLaw, FixedLength, UniformLaw
+from ..deployment import (
+    ChebyshevRateLaw,
+    CombinationLaw,
+    ExponentialLaw,
+    FixedLength,
+    UniformLaw,
+)
 from ..orbit import KeplerOrbit
 from ..state import TetherState
 from ..system import TetherSystem
@@ -50,7 +56,7 @@ def _nonnegative(value) -> bool:
 NUMBER = (int, float)
 # Defaults of [system] are the paper's Shuttle/subsatellite preset.
 _PRESET = TetherSystem.shuttle_subsatellite()
-LAW_TYPES = ("uniform", "exponential", "combination", "fixed")
+LAW_TYPES = ("uniform", "exponential", "combination", "fixed", "chebyshev_rate")
 ATMOSPHERES = ("none", "exponential", "exponential_fit", "table")
 
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -119,6 +125,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "first_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
         "second_switch_length_km": Key(NUMBER, check=_positive, allowed="> 0"),
+        "deadline_s": Key(
+            NUMBER, check=_positive, allowed="> 0", doc="chebyshev_rate: L = final at this time"
+        ),
+        "coefficients": Key(
+            list, allowed="a list of 1..32 finite numbers (Chebyshev a_1..a_K)"
+        ),
+        "end_order": Key(
+            int,
+            check=lambda p: p in (0, 2, 3, 4),
+            allowed="0 (abrupt stop), 2, 3 or 4 (smooth stop)",
+        ),
     },
     "atmosphere": {
         "model": Key(
@@ -299,6 +316,7 @@ def _check_consistency(mission: dict) -> None:
         "exponential": (rate, "final_length_km"),
         "combination": ("rate_per_s", "first_switch_length_km", "second_switch_length_km"),
         "fixed": (),
+        "chebyshev_rate": ("final_length_km", "deadline_s", "coefficients", "end_order"),
     }[law["type"]]
     for name in needs:
         if name not in law:
@@ -307,6 +325,17 @@ def _check_consistency(mission: dict) -> None:
     if extra:
         uses = ", ".join(("initial_length_km", *needs))
         raise MissionError(f"law.{extra[0]}: not used by a {law['type']} law (it uses {uses})")
+    coefficients = law.get("coefficients", [])
+    if "coefficients" in law and not (
+        1 <= len(coefficients) <= 32
+        and all(
+            isinstance(c, NUMBER) and not isinstance(c, bool) and math.isfinite(c)
+            for c in coefficients
+        )
+    ):
+        raise MissionError(
+            f"law.coefficients = {coefficients!r}: give a list of 1..32 finite numbers"
+        )
     atmosphere = mission["atmosphere"]
     if atmosphere["model"] == "exponential":
         for name in ("reference_density_kg_per_m3", "scale_height_km", "reference_altitude_km"):
@@ -408,6 +437,14 @@ def _build(table: dict) -> Mission:
     try:
         if kind == "fixed":
             law = FixedLength(initial)
+        elif kind == "chebyshev_rate":
+            law = ChebyshevRateLaw(
+                initial,
+                law_table["final_length_km"] * 1e3,
+                law_table["deadline_s"],
+                np.asarray(law_table["coefficients"], dtype=float),
+                law_table["end_order"],
+            )
         elif kind == "combination":
             law = CombinationLaw(
                 initial,

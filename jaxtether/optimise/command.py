@@ -1,56 +1,108 @@
-"""`jaxtether optimise CONFIG --out DIR`: run an optimisation described by a TOML file."""
+"""`jaxtether optimise CONFIG --out DIR`: a whole deployment-law design from a TOML config."""
 
 import argparse
 import json
+import os
 import pathlib
 import sys
+
+RECORD = "design.json"
+"""The file in `--out` that names the design its history belongs to (the fingerprint)."""
+
+
+def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    parser.add_argument("config", help="TOML config (docs/optimisation.md)")
+    parser.add_argument("--out", required=True, help="output directory (created if missing)")
+    parser.add_argument(
+        "--iterations", type=int, help="override [optimiser] iterations (a whole number >= 0)"
+    )
+    return parser
+
+
+def _fail(message: str) -> int:
+    print(f"jaxtether optimise: {message}", file=sys.stderr)
+    return 2
+
+
+def check_output_directory(out: pathlib.Path) -> str | None:
+    """Why `out` cannot hold the outputs (a file, under a file, read-only), or None."""
+    for parent in [out, *out.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                return f"--out {out}: {parent} is a file, not a directory; name a directory."
+
+            if not os.access(parent, os.W_OK | os.X_OK):
+                return f"--out {out}: {parent} is not writable; choose a writable directory."
+            return None
+    return None
+
+
+def _check_resume(out: pathlib.Path, config) -> str | None:
+    """Refuse to resume into an `--out` whose history belongs to another design."""
+    history = out / config.history
+    record_path = out / RECORD
+    if not history.exists():
+        return None
+    try:
+        record = json.loads(record_path.read_text())
+        stored = record["fingerprint"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return (
+            f"--out {out}: holds {config.history} but no readable {RECORD}, so it cannot be "
+            "checked to belong to this config; use a new --out directory or delete "
+            f"{history} to start afresh."
+        )
+    if stored != config.fingerprint:
+        return (
+            f"--out {out}: holds the history of a different design (another config or "
+            f"mission: {record.get('config', '?')}); use a new --out directory, or delete "
+            f"{history} to start this design afresh."
+        )
+    return None
+
+
+def run(arguments) -> int:
+    """Run the parsed command; returns the exit status (0 ok, 2 bad input)."""
+    from .config import ConfigError, build, load
+
+    if arguments.iterations is not None and arguments.iterations < 0:
+        return _fail(f"--iterations {arguments.iterations}: give a whole number >= 0.")
+    out = pathlib.Path(arguments.out)
+    problem = check_output_directory(out)
+    if problem:
+        return _fail(problem)
+    try:
+        config = build(load(arguments.config), arguments.config)
+    except ConfigError as error:
+        # Reported before anything is traced or compiled.
+        return _fail(str(error))
+    problem = _check_resume(out, config)
+    if problem:
+        return _fail(problem)
+    from .design import _atomic_write, run_design
+    from .loop import HistoryError
+
+    out.mkdir(parents=True, exist_ok=True)
+    record = dict(config=str(arguments.config), fingerprint=config.fingerprint)
+    _atomic_write(out / RECORD, (json.dumps(record, indent=2) + "\n").encode())
+    try:
+        summary = run_design(config, out, iterations=arguments.iterations)
+    except HistoryError as error:
+        return _fail(str(error))
+    print(json.dumps({k: summary[k] for k in ("start", "optimised")}, indent=2))
+    print(f"Wrote {', '.join(summary['files'] + ['summary.json'])} in {out}.")
+    return 0
 
 
 def main(argv=None) -> int:
     """Command-line entry point; returns the exit status (0 ok, 2 bad configuration)."""
-    parser = argparse.ArgumentParser(
-        prog="jaxtether optimise",
-        description="Optimise a deployment law through the simulation (L-BFGS, optax).",
+    parser = build_parser(
+        argparse.ArgumentParser(
+            prog="jaxtether optimise",
+            description="Design a deployment law through the simulation (L-BFGS, optax).",
+        )
     )
-    parser.add_argument("config", help="TOML file (see jaxtether/optimise/config.py)")
-    parser.add_argument("--out", required=True, help="output directory (created if missing)")
-    parser.add_argument("--iterations", type=int, help="override [optimiser] iterations")
-    arguments = parser.parse_args(argv)
-
-    from . import config as configuration
-    from .loop import optimise
-
-    try:
-        problem, start, options = configuration.build(configuration.load(arguments.config))
-    except (ValueError, OSError) as error:
-        # Reported before anything is traced or compiled.
-        print(f"jaxtether optimise: {error}", file=sys.stderr)
-        return 2
-    out = pathlib.Path(arguments.out)
-    out.mkdir(parents=True, exist_ok=True)
-    iterations = options["iterations"] if arguments.iterations is None else arguments.iterations
-    result = optimise(
-        problem,
-        start,
-        iterations=iterations,
-        history=out / options["history"],
-        max_step=options["max_step"],
-    )
-    last = result.history[-1]
-    summary = dict(
-        parameters=last["parameters"],
-        value=last["value"],
-        peak_pitch_deg=last["peak_pitch_deg"],
-        peak_b1_m=last["peak_b1_m"],
-        final_length_m=last["final_length_m"],
-        iterations=last["iteration"],
-        converged=result.converged,
-        evaluations_this_run=result.evaluations,
-        wall_time_s_this_run=result.wall_time_s,
-    )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(json.dumps(summary, indent=2))
-    return 0
+    return run(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from ..orbit import KeplerOrbit
 from ..simulate import DEFAULT_RTOL, SimulationResult, default_solver, solve
 from ..state import TetherState
 from ..system import TetherSystem
-from .objectives import Deadline, Objective, ReelSpeedLimit
+from .objectives import Deadline, Objective, ReelSpeedLimit, smooth_peak
 from .parametrisation import AbstractParametrisation
 
 MODES = ("forward", "reverse")
@@ -40,7 +40,9 @@ class DeploymentProblem(eqx.Module):
     **Fields:**
 
     - `system`, `orbit`: the `TetherSystem` and `KeplerOrbit` (nominal; a batch of
-      uncertain systems can be passed to `value` instead).
+      uncertain systems, or of uncertain inputs, can be passed to `value` instead).
+    - `initial_state`: the `TetherState` at $t = 0$ (default: at rest on the local
+      vertical, quasi-static strain).
     - `parametrisation`: an `AbstractParametrisation` (the law's free parameters).
     - `objective`: an `Objective`.
     - `duration`: simulated time (s), from the start of deployment.
@@ -58,6 +60,7 @@ class DeploymentProblem(eqx.Module):
     objective: Objective
     duration: Float[Array, ""]
     forces: tuple[AbstractGeneralisedForce, ...]
+    initial_state: TetherState
     rtol: Float[Array, ""]
     atol: Float[Array, ""]
     num_saves: int = eqx.field(static=True)
@@ -74,6 +77,7 @@ class DeploymentProblem(eqx.Module):
         duration,
         *,
         forces: tuple[AbstractGeneralisedForce, ...] = (),
+        initial_state: TetherState | None = None,
         rtol=DEFAULT_RTOL,
         atol=None,
         num_saves: int = 600,
@@ -87,6 +91,9 @@ class DeploymentProblem(eqx.Module):
         self.objective = objective
         self.duration = jnp.asarray(duration, dtype=float)
         self.forces = tuple(forces)
+        self.initial_state = (
+            TetherState(system.num_modes) if initial_state is None else initial_state
+        )
         self.rtol = jnp.asarray(rtol, dtype=float)
         self.atol = jnp.asarray(rtol if atol is None else atol, dtype=float)
         self.num_saves = int(num_saves)
@@ -153,14 +160,24 @@ class DeploymentProblem(eqx.Module):
             return diffrax.ForwardMode()
         return diffrax.RecursiveCheckpointAdjoint()
 
-    def simulate(self, parameters, system: TetherSystem | None = None):
-        """The `SimulationResult` and `ModalModel` for one parameter vector."""
+    def simulate(self, parameters, system: TetherSystem | None = None, inputs=None):
+        """The `SimulationResult` and `ModalModel` for one parameter vector.
+
+        `system` replaces the nominal system; `inputs` (a dict of scalars named as the
+        Monte Carlo inputs, `jaxtether.montecarlo.known_parameters`) perturbs the model
+        and the initial state, as a Monte Carlo run does.
+        """
         system = self.system if system is None else system
         law = self.parametrisation.law(parameters)
         model = ModalModel(system, self.orbit, law, self.forces)
+        state = self.initial_state
+        if inputs:
+            from ..montecarlo.sampling import apply_inputs
+
+            model, state = apply_inputs(model, state, inputs)
         result = solve(
             model,
-            TetherState(system.num_modes),
+            state,
             self.duration,
             num_saves=self.num_saves,
             solver=self.solver,
@@ -171,27 +188,82 @@ class DeploymentProblem(eqx.Module):
         )
         return result, model
 
-    def value(self, parameters: Float[Array, " K"], system: TetherSystem | None = None):
+    def value(
+        self, parameters: Float[Array, " K"], system: TetherSystem | None = None, inputs=None
+    ):
         """Objective (deg-equivalents) and a dictionary of details, for one system.
 
         A failed solve returns `+inf`, which the line search rejects. Under
         `jax.vmap(problem.value, in_axes=(None, 0))` over a batch of systems, the robust
         (expected-value) objective is the mean of the first output.
         """
-        result, model = self.simulate(parameters, system)
+        result, model = self.simulate(parameters, system, inputs)
         total, details = self.objective(result, model)
         total = jnp.where(result.succeeded, total, jnp.inf)
-        details["peak_pitch_deg"] = jnp.max(jnp.abs(result.pitch_deg))
-        details["peak_b1_m"] = jnp.max(jnp.abs(result.in_plane[:, 0]))
-        details["final_length_m"] = result.length[-1]
+        details.update(outcome(result, model))
         details["succeeded"] = result.succeeded
         return total, details
 
 
-def expected_value(problem: DeploymentProblem, parameters, systems: TetherSystem):
-    """Robust objective: the mean over a batch of systems (leading axis on every array)."""
-    totals, details = jax.vmap(problem.value, in_axes=(None, 0))(parameters, systems)
-    return jnp.mean(totals), jax.tree.map(jnp.mean, details)
+def outcome(result: SimulationResult, model: ModalModel) -> dict:
+    """The numbers a designer reads (true maxima, not smooth peaks), as arrays.
+
+    `peak_pitch_deg`, `peak_roll_deg`, `peak_b1_m`, `peak_a1_m` over the run;
+    `last_orbit_pitch_deg` (largest $|\\alpha|$ over the last orbital period),
+    `last_orbit_roll_deg`, `last_orbit_b1_amplitude_m` (half the peak-to-peak of $B_1$
+    there); `final_length_m`; `t99_s` (first save at which $L \\ge 0.99\\,L_{final}$);
+    `max_reel_speed_m_s` ($\\max |\\dot L|$ over the saves); `min_tension_N` (both ends).
+    """
+    window = result.time >= result.time[-1] - model.orbit.period
+    b1 = result.in_plane[:, 0]
+    a1 = result.out_of_plane[:, 0]
+    final = result.length[-1]
+    reached = result.length >= 0.99 * final
+    rate = jax.vmap(lambda t: model.law(t).rate)(result.time)
+    return dict(
+        peak_pitch_deg=jnp.max(jnp.abs(result.pitch_deg)),
+        peak_roll_deg=jnp.max(jnp.abs(result.roll_deg)),
+        peak_b1_m=jnp.max(jnp.abs(b1)),
+        peak_a1_m=jnp.max(jnp.abs(a1)),
+        last_orbit_pitch_deg=jnp.max(jnp.where(window, jnp.abs(result.pitch_deg), 0.0)),
+        last_orbit_roll_deg=jnp.max(jnp.where(window, jnp.abs(result.roll_deg), 0.0)),
+        last_orbit_b1_amplitude_m=0.5
+        * (jnp.max(jnp.where(window, b1, -jnp.inf)) - jnp.min(jnp.where(window, b1, jnp.inf))),
+        final_length_m=final,
+        t99_s=result.time[jnp.argmax(reached)],
+        max_reel_speed_m_s=jnp.max(jnp.abs(rate)),
+        min_tension_N=jnp.minimum(
+            jnp.min(result.tension_shuttle), jnp.min(result.tension_subsatellite)
+        ),
+    )
+
+
+def expected_value(
+    problem: DeploymentProblem,
+    parameters,
+    systems: TetherSystem | None = None,
+    inputs: dict | None = None,
+    statistic: str = "mean",
+):
+    """Robust objective over a batch: of `systems` and/or of uncertain `inputs`.
+
+    Every array of the batch has a leading axis of the same size. `statistic="mean"`
+    gives the expected value, `"worst"` the smooth maximum over the members (power mean
+    of order 16, `smooth_peak`). The details are means over the batch, with the worst
+    member's true peaks added as `worst_peak_pitch_deg` and `worst_peak_b1_m`.
+    """
+    batch_axes = (None, 0 if systems is not None else None, 0 if inputs is not None else None)
+    totals, details = jax.vmap(problem.value, in_axes=batch_axes)(parameters, systems, inputs)
+    if statistic == "mean":
+        total = jnp.mean(totals)
+    elif statistic == "worst":
+        total = smooth_peak(totals, 16.0)
+    else:
+        raise ValueError(f"statistic = {statistic!r}; use 'mean' or 'worst'.")
+    summary = jax.tree.map(jnp.mean, details)
+    summary["worst_peak_pitch_deg"] = jnp.max(details["peak_pitch_deg"])
+    summary["worst_peak_b1_m"] = jnp.max(details["peak_b1_m"])
+    return total, summary
 
 
 def stack_systems(systems) -> TetherSystem:
@@ -200,19 +272,26 @@ def stack_systems(systems) -> TetherSystem:
 
 
 @eqx.filter_jit
-def value_and_grad(problem: DeploymentProblem, parameters, systems: TetherSystem | None = None):
+def value_and_grad(
+    problem: DeploymentProblem,
+    parameters,
+    systems: TetherSystem | None = None,
+    inputs: dict | None = None,
+    statistic: str = "mean",
+):
     """`(value, gradient, details)` of the objective, in the problem's mode; jitted.
 
-    With `systems` (a batch) the objective is `expected_value`. Forward mode builds the
-    gradient from $K$ tangents (`jax.jacfwd`, batched by vmap), reverse mode from one
-    backward pass through diffrax's recursive checkpoints.
+    With `systems` and/or `inputs` (a batch) the objective is `expected_value` with the
+    given `statistic`. Forward mode builds the gradient from $K$ tangents (`jax.jacfwd`,
+    batched by vmap), reverse mode from one backward pass through diffrax's recursive
+    checkpoints.
     """
 
     def objective(p):
-        if systems is None:
+        if systems is None and inputs is None:
             total, details = problem.value(p)
         else:
-            total, details = expected_value(problem, p, systems)
+            total, details = expected_value(problem, p, systems, inputs, statistic)
         return total, (total, details)
 
     if problem.mode == "forward":
@@ -223,11 +302,17 @@ def value_and_grad(problem: DeploymentProblem, parameters, systems: TetherSystem
 
 
 @eqx.filter_jit
-def objective_value(problem: DeploymentProblem, parameters, systems: TetherSystem | None = None):
+def objective_value(
+    problem: DeploymentProblem,
+    parameters,
+    systems: TetherSystem | None = None,
+    inputs: dict | None = None,
+    statistic: str = "mean",
+):
     """The objective and its details without a gradient (one forward run); jitted."""
-    if systems is None:
+    if systems is None and inputs is None:
         return problem.value(parameters)
-    return expected_value(problem, parameters, systems)
+    return expected_value(problem, parameters, systems, inputs, statistic)
 
 
 # -- the loop ----------------------------------------------------------------------------
@@ -265,24 +350,40 @@ def _record(iteration, value, gradient, details, parameters, step, wall) -> dict
         gradient=np.asarray(gradient).tolist(),
         terms=details["terms"],
         violations=details["violations"],
-        peak_pitch_deg=details["peak_pitch_deg"],
-        peak_b1_m=details["peak_b1_m"],
-        final_length_m=details["final_length_m"],
+        **{k: v for k, v in details.items() if k not in ("terms", "violations")},
         wall_time_s=wall,
     )
 
 
+class HistoryError(ValueError):
+    """A history file cannot be resumed from; the message says how to start afresh."""
+
+
 def read_history(path) -> list[dict]:
-    """The records of a history file (JSON lines); an unfinished last line is dropped."""
+    """The records of a history file (JSON lines).
+
+    An unfinished last line (the process was killed while writing it) is dropped; a
+    damaged line before the last raises `HistoryError`, since the records after it
+    cannot be trusted to continue the ones before.
+    """
     path = pathlib.Path(path)
     if not path.exists():
         return []
+    lines = path.read_text().splitlines()
     records = []
-    for line in path.read_text().splitlines():
+    for number, line in enumerate(lines, start=1):
         try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break  # the process was killed while writing this line
+            record = json.loads(line)
+            if not isinstance(record, dict) or "parameters" not in record:
+                raise ValueError("not a record")
+        except ValueError as error:
+            if number == len(lines):
+                break  # the process was killed while writing this line
+            raise HistoryError(
+                f"{path}: line {number} of {len(lines)} is not a valid record ({error}); "
+                "the history is damaged. Delete it to start the optimisation afresh."
+            ) from error
+        records.append(record)
     return records
 
 
@@ -292,6 +393,8 @@ def optimise(
     *,
     iterations: int = 30,
     systems: TetherSystem | None = None,
+    inputs: dict | None = None,
+    statistic: str = "mean",
     history: str | pathlib.Path | None = None,
     gradient_tolerance: float = 1e-4,
     value_tolerance: float = 1e-6,
@@ -313,7 +416,8 @@ def optimise(
 
     - `problem`: a `DeploymentProblem`; `initial_parameters`: shape `(K,)`.
     - `iterations`: the total number of accepted iterations, counting resumed ones.
-    - `systems`: a batch of uncertain systems for the robust (expected-value) objective.
+    - `systems`, `inputs`, `statistic`: a batch of uncertain systems and/or uncertain
+      inputs (see `expected_value`) for the robust objective, its mean or its worst case.
     - `history`: a JSON-lines file written after every iteration. If it exists, the run
       resumes from its last record; L-BFGS's memory is rebuilt exactly by replaying
       the recorded (parameters, gradient) pairs, which costs no simulation.
@@ -355,6 +459,13 @@ def optimise(
 
     state = direction_transform.init(parameters)
     records = read_history(history) if history is not None else []
+    for record in records:
+        if len(record["parameters"]) != expected:
+            raise HistoryError(
+                f"{history}: its records have {len(record['parameters'])} parameters, the "
+                f"problem {expected}; it belongs to another design. Delete it to start "
+                "afresh, or write the history elsewhere."
+            )
     if history is not None:
         pathlib.Path(history).parent.mkdir(parents=True, exist_ok=True)
         # Rewrite the valid records, so that a line torn by a kill is dropped before
@@ -370,7 +481,7 @@ def optimise(
     def evaluate(p):
         nonlocal evaluations
         evaluations += 1
-        value, gradient, details = value_and_grad(problem, p, systems)
+        value, gradient, details = value_and_grad(problem, p, systems, inputs, statistic)
         return float(value), gradient, details
 
     if records:
@@ -450,7 +561,10 @@ def _summary(record) -> str:
         f"iter {record['iteration']:3d}  J = {record['value']:.6g}  |grad| = "
         f"{record['gradient_norm']:.3g}  step = {record['step']:.3g}  max violation = "
         f"{violations:.3g}  peak |pitch| = {record['peak_pitch_deg']:.3f} deg  peak |B1| = "
-        f"{record['peak_b1_m']:.2f} m  t = {record['wall_time_s']:.1f} s"
+        f"{record['peak_b1_m']:.2f} m  last orbit |pitch| = "
+        f"{record['last_orbit_pitch_deg']:.2f} deg, "
+        f"B1 amplitude = {record['last_orbit_b1_amplitude_m']:.2f} m  t = "
+        f"{record['wall_time_s']:.1f} s"
     )
 
 

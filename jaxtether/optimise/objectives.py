@@ -242,6 +242,118 @@ class ModeMeanSquare(AbstractTerm):
         return time_mean(result.time, _modes(result, self.plane, index) ** 2)
 
 
+# -- signals, the quiet end and bounds on peaks ------------------------------------------
+
+
+def signal(result: SimulationResult, name: str) -> Float[Array, " times"]:
+    """A named series of the result: `"pitch"`, `"roll"` (deg), `"B1"`.., `"A1"`.. (m)."""
+    if name == "pitch":
+        return result.pitch_deg
+    if name == "roll":
+        return result.roll_deg
+    return _modes(result, "in" if name[0] == "B" else "out", int(name[1:]) - 1)
+
+
+def _check_signal(term) -> None:
+    name = term.signal
+    modal = len(name) > 1 and name[0] in "AB" and name[1:].isdigit() and int(name[1:]) >= 1
+    if name not in ("pitch", "roll") and not modal:
+        raise ValueError(
+            f"{type(term).__name__}.signal = {name!r}; use 'pitch', 'roll' (deg), or a mode "
+            "amplitude 'B1', 'B2', .. (in-plane, m) or 'A1', .. (out-of-plane, m)."
+        )
+
+
+def smooth_peak_where(
+    values: Float[Array, " n"], mask: Array, sharpness: float
+) -> Float[Array, ""]:
+    """`smooth_peak` over the samples where `mask` is true (the power mean over them)."""
+    largest = jax.lax.stop_gradient(jnp.max(jnp.where(mask, jnp.abs(values), 0.0)))
+    positive = largest > 0
+    scale = jnp.where(positive, largest, 1.0)
+    powers = jnp.where(mask, ((values / scale) ** 2) ** (0.5 * sharpness), 0.0)
+    mean = jnp.sum(powers) / jnp.maximum(jnp.sum(mask), 1)
+    safe_mean = jnp.where(positive, mean, 1.0)
+    return jnp.where(positive, scale * safe_mean ** (1.0 / sharpness), 0.0)
+
+
+def last_orbit(result: SimulationResult, model: ModalModel, window=None) -> Array:
+    """Mask of the saves in the last `window` seconds (default one orbital period)."""
+    span = model.orbit.period if window is None else window
+    return result.time >= result.time[-1] - span
+
+
+class Residual(AbstractTerm):
+    """The quiet end: what is left of a signal over the last orbit (eq. O5).
+
+    `kind="peak"`: smooth peak of $|x|$ over the saves of the last `window` seconds
+    (default one orbital period): the residual libration, in deg for pitch and roll.
+    `kind="oscillation"`: smooth peak of $|x - \\bar x|$ there, $\\bar x$ the time mean
+    over the window: the amplitude of the oscillation about a (drag) bow, in m for
+    $B_n$, $A_n$. The window should start after the reel stops.
+    """
+
+    weight: Float[Array, ""]
+    signal: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    sharpness: float = eqx.field(static=True)
+    window: float | None = eqx.field(static=True)
+
+    def __init__(self, weight=1.0, signal="pitch", kind="peak", sharpness=16.0, window=None):
+        self.weight = jnp.asarray(weight, dtype=float)
+        self.signal = signal
+        self.kind = kind
+        self.sharpness = float(sharpness)
+        self.window = None if window is None else float(window)
+
+    def __check_init__(self):
+        _check_weight(self)
+        _check_sharpness(self)
+        _check_signal(self)
+        if self.kind not in ("peak", "oscillation"):
+            raise ValueError(f"Residual.kind = {self.kind!r}; use 'peak' or 'oscillation'.")
+        if self.window is not None and not self.window > 0:
+            raise ValueError(f"Residual.window = {self.window} s; give a positive duration.")
+
+    def value(self, result, model):
+        values = signal(result, self.signal)
+        mask = last_orbit(result, model, self.window)
+        if self.kind == "oscillation":
+            mean = jnp.sum(jnp.where(mask, values, 0.0)) / jnp.maximum(jnp.sum(mask), 1)
+            values = values - mean
+        return smooth_peak_where(values, mask, self.sharpness)
+
+
+class PeakBound(AbstractConstraint):
+    """A hard bound on a peak: $|x(t)| \\le$ `maximum` at every save (deg or m, by `signal`).
+
+    $g_i = |x_i| / x_{max} - 1$ at each save $i$, penalised as
+    $w\\,\\overline{\\max(g, 0)^2}$ (the time mean, as every path constraint): zero exactly
+    when the true peak over the saves is within the bound (the smooth peak lies below the
+    true one, so a bound on it would let the true peak exceed the bound), and, unlike a
+    penalty on $\\max_i |x_i|$, continuously differentiable in the parameters. With the
+    default $w = 10^4$ a 5 % excess over a fifth of the run costs 5 deg-equivalents.
+    This is how an epsilon-constraint Pareto front is swept (docs/optimisation.md).
+    """
+
+    weight: Float[Array, ""]
+    maximum: Float[Array, ""]
+    signal: str = eqx.field(static=True)
+
+    def __init__(self, signal, maximum, weight=1e4):
+        self.weight = jnp.asarray(weight, dtype=float)
+        self.maximum = jnp.asarray(maximum, dtype=float)
+        self.signal = signal
+
+    def __check_init__(self):
+        _check_weight(self)
+        _check_signal(self)
+        _validation.require_positive("PeakBound.maximum", self.maximum)
+
+    def excess(self, result, model):
+        return jnp.abs(signal(result, self.signal)) / self.maximum - 1.0
+
+
 # -- constraints --------------------------------------------------------------------------
 
 
@@ -389,10 +501,6 @@ class Objective(eqx.Module):
         for term in self.terms:
             if not isinstance(term, AbstractTerm):
                 raise ValueError(f"Objective.terms holds {term!r}; give AbstractTerm instances.")
-
-    @property
-    def constraints(self) -> tuple[AbstractConstraint, ...]:
-        return tuple(t for t in self.terms if isinstance(t, AbstractConstraint))
 
     def names(self) -> list[str]:
         return [f"{index}:{type(term).__name__}" for index, term in enumerate(self.terms)]

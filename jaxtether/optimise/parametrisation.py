@@ -15,7 +15,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .. import _validation
 from ..deployment import AbstractDeploymentLaw, CombinationLaw
-from .laws import ChebyshevRateLaw
+from ..deployment.chebyshev import ChebyshevRateLaw
 
 
 class AbstractParametrisation(eqx.Module):
@@ -171,22 +171,32 @@ class FixedEndCombination(AbstractParametrisation):
 class ChebyshevParametrisation(AbstractParametrisation):
     """`ChebyshevRateLaw` with its $K$ coefficients as the parameters (no transform).
 
-    Any coefficient vector is a valid deployment that reaches $L_f$ exactly at $T$.
+    Any coefficient vector is a valid deployment that reaches $L_f$ exactly at $T$; with
+    `end_order` $p \\ge 2$ the reel also comes to rest smoothly there (eq. O3).
 
     **Fields:** `initial_length` (m); `final_length` (m); `deadline` (s);
-    `num_coefficients` $K$ (static).
+    `num_coefficients` $K$ (static); `end_order` $p$ (static).
     """
 
     initial_length: Float[Array, ""]
     final_length: Float[Array, ""]
     deadline: Float[Array, ""]
     num_coefficients: int = eqx.field(static=True)
+    end_order: int = eqx.field(static=True)
 
-    def __init__(self, initial_length, final_length, deadline, num_coefficients: int = 6):
+    def __init__(
+        self,
+        initial_length,
+        final_length,
+        deadline,
+        num_coefficients: int = 6,
+        end_order: int = 0,
+    ):
         self.initial_length = jnp.asarray(initial_length, dtype=float)
         self.final_length = jnp.asarray(final_length, dtype=float)
         self.deadline = jnp.asarray(deadline, dtype=float)
         self.num_coefficients = int(num_coefficients)
+        self.end_order = int(end_order)
 
     def __check_init__(self):
         if self.num_coefficients < 1:
@@ -209,4 +219,6 @@ class ChebyshevParametrisation(AbstractParametrisation):
         return jnp.asarray(1.0)
 
     def law(self, parameters: Float[Array, " K"]) -> ChebyshevRateLaw:
-        return ChebyshevRateLaw(self.initial_length, self.final_length, self.deadline, parameters)
+        return ChebyshevRateLaw(
+            self.initial_length, self.final_length, self.deadline, parameters, self.end_order
+        )

@@ -1,9 +1,10 @@
-"""A richer deployment law for optimisation: a smooth relative-rate profile.
+"""A richer deployment law for design: a smooth relative-rate profile.
 
 The combination law of paper eqs. (15)-(16) has three numbers. To let an optimiser shape
 the whole deployment, this law prescribes the relative reel rate
-$r(t) = \\dot L / L = d \\ln L / dt$ as the exponential of a Chebyshev series, normalised
-so that the tether reaches the final length exactly at the deadline.
+$r(t) = \\dot L / L = d \\ln L / dt$ as the exponential of a Chebyshev series, optionally
+times an end window that brings the reel to rest smoothly, normalised so that the tether
+reaches the final length exactly at the deadline (docs/optimisation.md, eqs. O1-O3).
 """
 
 import equinox as eqx
@@ -13,7 +14,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .. import _validation
-from ..deployment import AbstractDeploymentLaw, LengthHistory
+from .base import AbstractDeploymentLaw, LengthHistory
 
 
 def chebyshev_series(x: ArrayLike, coefficients: Float[Array, " K"]) -> Float[Array, ""]:
@@ -31,20 +32,24 @@ def chebyshev_series(x: ArrayLike, coefficients: Float[Array, " K"]) -> Float[Ar
 
 
 class ChebyshevRateLaw(AbstractDeploymentLaw):
-    """$\\dot L / L = \\ln(L_f / L_i)\\, g(\\tau) / (T \\int_0^1 g)$, $\\tau = t / T$.
+    """$\\dot L / L = \\ln(L_f / L_i)\\, g(\\tau) / (T \\int_0^1 g)$, $\\tau = t / T$ (eq. O1).
 
-    with $g(\\tau) = \\exp\\big(\\sum_{k=1}^{K} a_k T_k(2\\tau - 1)\\big)$, so that
-    $L(t) = L_i \\exp\\big(\\ln(L_f/L_i)\\, G(\\tau) / G(1)\\big)$,
+    with $g(\\tau) = \\exp\\big(\\sum_{k=1}^{K} a_k T_k(2\\tau - 1)\\big)\\,(1 - \\tau)^p$, so
+    that $L(t) = L_i \\exp\\big(\\ln(L_f/L_i)\\, G(\\tau) / G(1)\\big)$,
     $G(\\tau) = \\int_0^\\tau g$, and $L(T) = L_f$ exactly for every coefficient vector:
-    the final length and the deadline hold by construction. The constant term $a_0$ is
-    left out because the normalisation cancels it. All $a_k = 0$ is the exponential law
-    (eq. 12b) from $L_i$ to $L_f$ in time $T$.
+    the final length and the deadline hold by construction (eq. O2). The constant term
+    $a_0$ is left out because the normalisation cancels it. All $a_k = 0$ with $p = 0$
+    is the exponential law (eq. 12b) from $L_i$ to $L_f$ in time $T$.
+
+    The end window $(1 - \\tau)^p$ (`end_order` $p$) brings the reel to rest smoothly:
+    for $p = 0$ the reel stops abruptly at $T$ ($\\dot L$ jumps from $r(T) L_f$ to zero,
+    which leaves the tether ringing after the stop); for $p \\ge 2$ both $\\dot L$ and
+    $\\ddot L$ go continuously to zero at $T$ (eq. O3), so the stop excites nothing.
 
     $G$ comes from Gauss-Legendre quadrature on $[0, \\tau]$ (nodes scaled with $\\tau$, so
     $L$ is smooth in $t$); $\\dot L = r L$ and $\\ddot L = (\\dot r + r^2) L$, with
-    $\\dot r$ from forward-mode differentiation of the series. After the deadline the reel
-    stops ($L = L_f$): $\\dot L$ jumps from $r(T) L_f$ to zero there, so $T$ is the law's
-    switch time.
+    $\\dot r$ from forward-mode differentiation of $g$. After the deadline $L = L_f$; $T$
+    is the law's switch time.
 
     **Fields:**
 
@@ -52,6 +57,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
     - `final_length`: $L_f$ (m), reached at the deadline.
     - `deadline`: $T$ (s).
     - `coefficients`: $a_1..a_K$ (dimensionless), shape `(K,)`.
+    - `end_order`: $p$, the order of the end window (static; 0 = abrupt stop).
     - `quadrature_points`: Gauss-Legendre nodes for $G$ (static).
     """
 
@@ -59,6 +65,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
     final_length: Float[Array, ""]
     deadline: Float[Array, ""]
     coefficients: Float[Array, " K"]
+    end_order: int = eqx.field(static=True)
     quadrature_points: int = eqx.field(static=True)
 
     def __init__(
@@ -67,12 +74,14 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         final_length: ArrayLike,
         deadline: ArrayLike,
         coefficients: ArrayLike,
+        end_order: int = 0,
         quadrature_points: int = 32,
     ):
         self.initial_length = jnp.asarray(initial_length, dtype=float)
         self.final_length = jnp.asarray(final_length, dtype=float)
         self.deadline = jnp.asarray(deadline, dtype=float)
         self.coefficients = jnp.asarray(coefficients, dtype=float)
+        self.end_order = int(end_order)
         self.quadrature_points = int(quadrature_points)
 
     def __check_init__(self):
@@ -85,20 +94,32 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
                 f"coefficients has shape {self.coefficients.shape}; give a 1-D array of "
                 "K >= 1 Chebyshev coefficients a_1..a_K."
             )
+        if self.end_order not in (0, 2, 3, 4):
+            raise ValueError(
+                f"end_order = {self.end_order}; use 0 (the reel stops abruptly) or 2, 3, 4 "
+                "(rate and acceleration go smoothly to zero at the deadline)."
+            )
         if self.quadrature_points < 4:
             raise ValueError(
                 f"quadrature_points = {self.quadrature_points}; use at least 4 (default 32)."
             )
 
     def log_shape(self, tau: ArrayLike) -> Float[Array, ""]:
-        """$\\ln g(\\tau)$ (dimensionless)."""
+        """$\\ln g(\\tau)$ without the end window (dimensionless)."""
         return chebyshev_series(2.0 * tau - 1.0, self.coefficients)
+
+    def shape(self, tau: ArrayLike) -> Float[Array, ""]:
+        """$g(\\tau)$, window included (dimensionless)."""
+        g = jnp.exp(self.log_shape(tau))
+        if self.end_order:
+            g = g * (1.0 - tau) ** self.end_order
+        return g
 
     def _cumulative(self, tau):
         # G(tau) = tau * sum_i w_i g(tau (1 + x_i) / 2) / 2: Gauss-Legendre on [0, tau].
         nodes, weights = np.polynomial.legendre.leggauss(self.quadrature_points)
         points = 0.5 * tau * (1.0 + jnp.asarray(nodes))
-        values = jnp.exp(jax.vmap(self.log_shape)(points))
+        values = jax.vmap(self.shape)(points)
         return 0.5 * tau * jnp.sum(jnp.asarray(weights) * values)
 
     @property
@@ -111,7 +132,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         scale = jnp.log(self.final_length / self.initial_length) / (
             self.deadline * self._cumulative(jnp.asarray(1.0))
         )
-        return scale * jnp.exp(self.log_shape(tau))
+        return scale * self.shape(tau)
 
     def __call__(self, t: ArrayLike) -> LengthHistory:
         t = jnp.asarray(t, dtype=float)
@@ -119,12 +140,21 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         total = self._cumulative(jnp.asarray(1.0))
         log_ratio = jnp.log(self.final_length / self.initial_length)
         length = self.initial_length * jnp.exp(log_ratio * self._cumulative(tau) / total)
-        # r(tau) and dr/dt by one forward-mode pass through the series.
-        log_g, dlog_g = jax.jvp(self.log_shape, (tau,), (jnp.ones_like(tau),))
-        g = jnp.exp(log_g)
+        # g(tau) and dg/dtau by one forward-mode pass through the series and the window.
+        g, dg = jax.jvp(self.shape, (tau,), (jnp.ones_like(tau),))
         rate_relative = log_ratio * g / (self.deadline * total)
-        rate_relative_dot = rate_relative * dlog_g / self.deadline
+        rate_relative_dot = log_ratio * dg / (self.deadline**2 * total)
         moving = t < self.deadline
         rate = jnp.where(moving, rate_relative * length, 0.0)
         acceleration = jnp.where(moving, (rate_relative_dot + rate_relative**2) * length, 0.0)
         return LengthHistory(length, rate, acceleration)
+
+    def __repr__(self):
+        units = {
+            "initial_length": "m",
+            "final_length": "m",
+            "deadline": "s",
+            "coefficients": "",
+            "end_order": "",
+        }
+        return _validation.describe(self, units)

@@ -1,0 +1,146 @@
+"""A whole design run from the command line, on a user's own mission file.
+
+One small mission written here (drag in a rotating atmosphere, an eccentric inclined
+orbit, N = 2), designed with `jaxtether optimise`, and the optimum replayed with
+`jaxtether run DIR/optimised.toml`. It compiles one value-and-gradient and two forward
+solves, about a minute on two cores.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from jaxtether.cli import main
+
+MISSION = """
+[system]
+num_modes = 2
+
+[orbit]
+perigee_altitude_km = 220.0
+eccentricity = 0.01
+inclination_deg = 28.5
+argument_of_perigee_deg = 30.0
+
+[law]
+type = "combination"
+initial_length_km = 1.0
+rate_per_s = 1e-3
+first_switch_length_km = 1.3
+second_switch_length_km = 2.0
+
+[atmosphere]
+model = "exponential_fit"
+
+[initial_state]
+pitch_deg = 1.0
+roll_deg = 0.5
+
+[simulation]
+duration_s = 600.0
+num_saves = 61
+
+[output]
+name = "mine"
+"""
+
+DESIGN = """
+mission = "mine.toml"
+
+[design]
+num_saves = 61
+rtol = 1e-8
+
+[verify]
+num_modes = 2
+rtol = 1e-9
+
+[law]
+family = "chebyshev_rate"
+final_length_km = 1.6
+deadline_s = 500.0
+num_coefficients = 2
+
+[objective]
+peak_pitch = 1.0
+peak_roll = 1.0
+peak_b1 = 0.05
+
+[constraints]
+peak_b1_m = 1.0
+max_reel_speed_m_per_s = 10.0
+
+[front]
+peak_b1_m = [0.5]
+iterations = 1
+
+[optimiser]
+iterations = 2
+"""
+
+SUMMARY_KEYS = {
+    "peak_pitch_deg",
+    "peak_roll_deg",
+    "peak_b1_m",
+    "last_orbit_pitch_deg",
+    "last_orbit_b1_amplitude_m",
+    "final_length_m",
+    "t99_s",
+    "max_reel_speed_m_s",
+    "min_tension_N",
+}
+
+
+@pytest.fixture(scope="module")
+def design(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("design")
+    (folder / "mine.toml").write_text(MISSION)
+    (folder / "design.toml").write_text(DESIGN)
+    out = folder / "out"
+    status = main(["optimise", str(folder / "design.toml"), "--out", str(out)])
+    return folder, out, status
+
+
+def test_design_writes_a_complete_verified_summary(design):
+    folder, out, status = design
+    assert status == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for side in ("start", "optimised"):
+        assert SUMMARY_KEYS <= set(summary[side]), f"{side}: {sorted(summary[side])}"
+    for name in summary["files"]:
+        assert (out / name).is_file(), name
+    assert {
+        "optimised.toml",
+        "optimised.csv",
+        "optimised.nc",
+        "before_after.png",
+        "front.csv",
+        "front.png",
+    } <= set(summary["files"])
+    # The designed law reaches 1.6 km exactly at 500 s (by construction) and stays.
+    np.testing.assert_allclose(summary["optimised"]["final_length_m"], 1.6e3, rtol=1e-12)
+    # The line search accepts only decreases: the history's objective never rises.
+    values = [
+        json.loads(line)["value"] for line in (out / "history.jsonl").read_text().splitlines()
+    ]
+    assert all(b <= a for a, b in zip(values, values[1:])), values
+
+
+def test_replaying_the_optimum_gives_the_verified_trajectory(design):
+    folder, out, status = design
+    assert status == 0
+    replay = folder / "replay"
+    assert main(["run", str(out / "optimised.toml"), "--out", str(replay)]) == 0
+    # `jaxtether run` simulates the same mission through the same path as the
+    # verification: the two CSV files are identical, byte for byte.
+    assert (replay / "optimised.csv").read_bytes() == (out / "optimised.csv").read_bytes()
+    summary = json.loads((out / "summary.json").read_text())
+    table = np.genfromtxt(replay / "optimised.csv", delimiter=",", names=True)
+    # The CSV holds 10 significant digits.
+    np.testing.assert_allclose(
+        np.abs(table["pitch_deg"]).max(), summary["optimised"]["peak_pitch_deg"], rtol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.abs(table["roll_deg"]).max(), summary["optimised"]["peak_roll_deg"], rtol=1e-9
+    )
