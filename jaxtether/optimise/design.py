@@ -214,7 +214,8 @@ def ensure_b1_bound(problem: DeploymentProblem) -> DeploymentProblem:
         _b1_bound_index(problem.objective)
         return problem
     except ValueError:
-        terms = (*problem.objective.terms, PeakBound("B1", 1.0, weight=0.0))
+        # Weight 0 and a bound no tether reaches: no penalty, and no violation reported.
+        terms = (*problem.objective.terms, PeakBound("B1", 1e12, weight=0.0))
         return eqx.tree_at(lambda p: p.objective, problem, Objective(terms))
 
 

@@ -1,6 +1,7 @@
 """Figures of a design run: the law and motion before and after, and the Pareto front."""
 
 import pathlib
+import textwrap
 
 import matplotlib
 
@@ -43,7 +44,7 @@ def plot_before_after(start, optimised, path, title: str = "") -> pathlib.Path:
     axes[0].legend(fontsize=8, loc="lower right")
     axes[-1].set_xlabel("orbits")
     if title:
-        axes[0].set_title(title, fontsize=10)
+        axes[0].set_title("\n".join(textwrap.wrap(title, 80)), fontsize=9)
     figure.align_ylabels(axes)
     figure.tight_layout()
     path = pathlib.Path(path)
