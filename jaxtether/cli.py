@@ -43,12 +43,28 @@ def errors_as_nan() -> None:
     equinox._errors.EQX_ON_ERROR = "nan"
 
 
-def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
-    """Simulate a validated mission and write its outputs into `out`; returns the summary."""
-    from . import io, plotting, simulate
+EXIT_BAD_INPUT = 2
+"""Exit status for bad input (a mission, config, option or `--out`), or a failed solve."""
+EXIT_NOT_PHYSICAL = 3
+"""Exit status of a run that finished but is physically impossible (`jaxtether.physical`)."""
 
-    out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+
+def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
+    """Simulate a validated mission and write its outputs into `out`; returns the summary.
+
+    Every file is written atomically (`jaxtether.io.safety`); the JSON summary is written
+    last and names the other files with their SHA-256 (`files`), so a set of outputs is
+    complete exactly when those digests match. The summary's `physical` and `flags` say
+    whether the run is physically possible (`jaxtether.physical`); an impossible run is
+    written for diagnosis but announced as such, not as a result.
+
+    **Raises:** `ValueError` (bad input, including `safety.OutputError` for `out`) or
+    `SimulationError` (the solve failed), before any file is written.
+    """
+    from . import io, physical, plotting, simulate
+    from .io import safety
+
+    out = safety.check_writable_output_dir(out)
     output = mission.output
     title = output["title"] or output["name"]
     options = mission.simulate_options()
@@ -68,8 +84,15 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         **options,
     )
     wall = time.perf_counter() - start
+    flags, quantities = physical.physical_flags(result, mission.system, mission.orbit)
+    is_physical = not any(flags.values())
     stem = out / output["name"]
     formats = output["formats"]
+    summary_path = stem.with_suffix(".json")
+    if "json" in formats:
+        # The old summary goes first: until the new one is written, the set is visibly
+        # incomplete (no summary), never an old summary beside new files.
+        summary_path.unlink(missing_ok=True)
     written = []
     if "csv" in formats:
         written.append(io.write_csv(result, stem.with_suffix(".csv")))
@@ -82,28 +105,49 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
             )
     if "netcdf" in formats:
         written.append(
-            io.write_netcdf(result, stem.with_suffix(".nc"), {"mission": io.dumps_mission(mission)})
+            io.write_netcdf(
+                result,
+                stem.with_suffix(".nc"),
+                {"mission": io.dumps_mission(mission), "physical": int(is_physical)},
+            )
         )
     in_plane = output["plane"] == "in"
     angle = io.extrema(result, result.pitch_deg if in_plane else result.roll_deg)
-    first_mode = io.extrema(result, (result.in_plane if in_plane else result.out_of_plane)[:, 0])
     angle_name, mode_name = ("pitch", "B1") if in_plane else ("roll", "A1")
+    first_mode = None  # no modes (num_modes = 0): no B1 or A1
+    if mission.system.num_modes > 0:
+        modes = result.in_plane if in_plane else result.out_of_plane
+        first_mode = io.extrema(result, modes[:, 0])
     summary = {
         "case": output["name"],
         "title": title,
         "paper": paper,
+        "physical": is_physical,
+        "flags": flags,
+        "physical_quantities": quantities,
         f"max_abs_{angle_name}_deg": angle,
         f"max_abs_{mode_name}_m": first_mode,
         f"final_{angle_name}_deg": float((result.pitch_deg if in_plane else result.roll_deg)[-1]),
         "final_length_m": float(result.length[-1]),
         "num_modes": mission.system.num_modes,
         "equations": mission.simulation["equations"],
+        "num_saves": int(mission.simulation["num_saves"]),
         "num_steps": int(result.num_steps),
         "num_rejected_steps": int(result.num_rejected_steps),
         "wall_time_s": wall,
+        "files": safety.file_digests(written, out),
     }
     if "json" in formats:
-        written.append(io.write_summary(summary, stem.with_suffix(".json")))
+        written.append(io.write_summary(summary, summary_path))
+    files = ", ".join(str(p) for p in written) if written else "nothing (output.formats = [])"
+    if not is_physical:
+        print(
+            f"{title}: WARNING: physically impossible run: {physical.describe(flags, quantities)}. "
+            f"Its numbers are not a result (the summary says physical = false); change the "
+            f"mission (docs/missions.md, Reliability). Wrote {files} for diagnosis.",
+            file=sys.stderr,
+        )
+        return summary
     side = ""
     if in_plane:
         side = (
@@ -116,23 +160,51 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         f"to {float(result.length[-1]) / 1e3:.1f} km. |{angle_name}| peaks at "
         f"{angle['abs_value']:.2f} deg ({angle['value']:+.2f} deg{side}) at "
         f"{angle['orbits']:.2f} orbits and ends at "
-        f"{summary[f'final_{angle_name}_deg']:+.2f} deg; |{mode_name}| peaks at "
-        f"{first_mode['abs_value']:.1f} m at {first_mode['orbits']:.2f} orbits. "
+        f"{summary[f'final_{angle_name}_deg']:+.2f} deg"
     )
+    if first_mode is not None:
+        sentence += (
+            f"; |{mode_name}| peaks at {first_mode['abs_value']:.1f} m at "
+            f"{first_mode['orbits']:.2f} orbits"
+        )
+    sentence += ". "
     if paper:
         sentence += f"The paper: {paper}. "
     sentence += (
         f"Solver: {summary['num_steps']} steps ({summary['num_rejected_steps']} rejected), "
-        f"{wall:.1f} s wall time including compilation. Wrote "
-        + ", ".join(str(p) for p in written)
-        + "."
+        f"{wall:.1f} s wall time including compilation. Wrote {files}."
     )
     print(sentence)
     return summary
 
 
+def _simulate_mission(mission, out, label: str, paper: str = "", progress: bool = False):
+    """`run_mission` with its failures as one line on stderr: `(status, summary)`."""
+    from .io.safety import OutputError
+    from .simulate import SimulationError
+
+    try:
+        summary = run_mission(mission, out, paper=paper, progress=progress)
+    except OutputError as error:
+        print(f"{error}", file=sys.stderr)
+        return EXIT_BAD_INPUT, None
+    except (ValueError, SimulationError) as error:
+        print(f"{label}: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT, None
+    except OSError as error:
+        print(
+            f"--out {out}: writing the outputs failed ({error.strerror or error}); free "
+            "space or fix the permissions and run again",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT, None
+    return (0 if summary["physical"] else EXIT_NOT_PHYSICAL), summary
+
+
 def _reproduce(arguments) -> int:
     from . import cases
+    from .io.mission import MissionError
+    from .io.safety import OutputError, check_writable_output_dir
 
     names = cases.names() if arguments.case == "all" else [arguments.case]
     for name in names:
@@ -141,18 +213,37 @@ def _reproduce(arguments) -> int:
                 f"unknown case {name!r}; known cases: {', '.join(cases.names())}, all",
                 file=sys.stderr,
             )
-            return 2
+            return EXIT_BAD_INPUT
+    # Every input and the output directory are checked before the first simulation.
+    missions = []
     for name in names:
-        mission = cases.mission(name, arguments.num_modes)
-        if arguments.saves is not None:
-            mission = _override(mission, {"simulation.num_saves": arguments.saves})
-        run_mission(
+        try:
+            mission = cases.mission(name, arguments.num_modes)
+            if arguments.saves is not None:
+                mission = _override(mission, {"simulation.num_saves": arguments.saves})
+        except MissionError as error:
+            option = "--saves" if "num_saves" in str(error) else "--num-modes"
+            print(f"reproduce {name} {option}: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        missions.append((name, mission))
+    try:
+        check_writable_output_dir(arguments.out)
+    except OutputError as error:
+        print(error, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    status = 0
+    for name, mission in missions:
+        code, _ = _simulate_mission(
             mission,
             arguments.out,
+            f"reproduce {name}",
             paper=cases.PAPER_STATEMENTS.get(name, ""),
             progress=arguments.progress,
         )
-    return 0
+        if code == EXIT_BAD_INPUT:
+            return code
+        status = max(status, code)
+    return status
 
 
 def _override(mission, overrides):
@@ -163,14 +254,22 @@ def _override(mission, overrides):
 
 def _run(arguments) -> int:
     from .io.mission import MissionError, load_mission
+    from .io.safety import OutputError, check_writable_output_dir
 
     try:
         mission = load_mission(arguments.mission)
     except MissionError as error:
         print(f"{arguments.mission}: {error}", file=sys.stderr)
-        return 2
-    run_mission(mission, arguments.out, progress=arguments.progress)
-    return 0
+        return EXIT_BAD_INPUT
+    try:
+        check_writable_output_dir(arguments.out)
+    except OutputError as error:
+        print(error, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    code, _ = _simulate_mission(
+        mission, arguments.out, str(arguments.mission), progress=arguments.progress
+    )
+    return code
 
 
 def main(argv=None) -> int:

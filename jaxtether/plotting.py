@@ -8,6 +8,7 @@ matplotlib.use("Agg")  # files only; no display is assumed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .io.safety import atomic_path  # noqa: E402
 from .simulate import SimulationResult  # noqa: E402
 
 
@@ -44,6 +45,9 @@ def plot_result(
     figure.align_ylabels(axes)
     figure.tight_layout()
     path = pathlib.Path(path)
-    figure.savefig(path, dpi=130)
+    # Written atomically (jaxtether.io.safety); the temporary name has no suffix to
+    # infer the file type from, so it is given.
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=130, format=path.suffix.lstrip(".") or "png")
     plt.close(figure)
     return path

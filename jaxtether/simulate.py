@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _validation, physical
 from .deployment import AbstractDeploymentLaw
 from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
@@ -18,6 +19,9 @@ DEFAULT_RTOL = 1e-8
 DEFAULT_ATOL = 1e-8
 """Default absolute tolerance on the scaled state (rad; 1e-3 strain; m)."""
 DEFAULT_MAX_STEPS = 400_000
+TOLERANCE_RANGE = (1e-14, 1e-2)
+"""Accepted `rtol` and `atol`: below 1e-14 float64 round-off dominates the error
+estimate, above 1e-2 the solution is not worth the name."""
 
 
 def default_solver() -> diffrax.AbstractSolver:
@@ -44,6 +48,8 @@ class SimulationResult(eqx.Module):
       conserved at fixed length in a circular orbit.
     - `num_steps`, `num_accepted_steps`, `num_rejected_steps`: solver statistics.
     - `result`: the diffrax result code; `succeeded` tells whether it is a success.
+    - `time_reached`: how far the solver got (s): the duration for a finished run, the
+      time of its last step for one that stopped early (`None` where not recorded).
     """
 
     time: Float[Array, " times"]
@@ -59,6 +65,7 @@ class SimulationResult(eqx.Module):
     num_rejected_steps: Array
     result: diffrax.RESULTS
     num_modes: int = eqx.field(static=True)
+    time_reached: Array | None = None
 
     @property
     def pitch(self) -> Float[Array, " times"]:
@@ -135,7 +142,13 @@ def solve(
     so changing them reuses the compilation. Works under `jax.jit`, `jax.vmap` (over
     models and states) and differentiation (pass `adjoint=diffrax.ForwardMode()` for
     forward-mode derivatives).
+
+    Invalid numbers come back as a failure, never as a success: a concrete `duration`
+    that is not finite and positive, or tolerances outside `TOLERANCE_RANGE`, raise
+    `ValueError` before tracing; traced ones make `result.succeeded` false (with the
+    `internal_error` code of diffrax) and the saved series NaN.
     """
+    _check_solve_arguments(duration, rtol, atol, num_saves, max_steps)
     return _solve(
         model,
         initial_state,
@@ -150,6 +163,39 @@ def solve(
         # compilation cache, so it is off unless asked for.
         progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
     )
+
+
+def _check_tolerance(name: str, value) -> None:
+    array = _validation.concrete(value)
+    if array is None:
+        return
+    low, high = TOLERANCE_RANGE
+    if not np.all(np.isfinite(array)):
+        raise ValueError(
+            f"{name} = {array} is not finite; give a tolerance in {low:g} .. {high:g} "
+            f"(the default is {DEFAULT_RTOL:g})."
+        )
+    if not np.all((array >= low) & (array <= high)):
+        raise ValueError(
+            f"{name} = {array} is outside {low:g} .. {high:g}; give a tolerance in that "
+            f"range (the default is {DEFAULT_RTOL:g})."
+        )
+
+
+def _check_whole(name: str, value, least: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least:
+        raise ValueError(f"{name} = {value!r}; give a whole number >= {least}.")
+
+
+def _check_solve_arguments(duration, rtol, atol, num_saves, max_steps) -> None:
+    """Concrete checks of `solve`'s numbers (traced ones are checked in `_solve`)."""
+    array = _validation.concrete(duration)
+    if array is not None and not np.all(np.isfinite(array) & (array > 0)):
+        raise ValueError(f"duration = {array} s; give a finite, positive duration.")
+    _check_tolerance("rtol", rtol)
+    _check_tolerance("atol", atol)
+    _check_whole("num_saves", num_saves, 2)
+    _check_whole("max_steps", max_steps, 1)
 
 
 class _SwitchTimeMap(eqx.Module):
@@ -261,6 +307,16 @@ def _solve(
     adjoint,
     progress_meter,
 ):
+    # Traced numbers cannot raise: an invalid duration or tolerance integrates a harmless
+    # stand-in problem and is reported as a failure below. `jnp.where` returns the given
+    # value bit for bit where it is valid.
+    low, high = TOLERANCE_RANGE
+    valid = jnp.isfinite(duration) & (duration > 0)
+    for tolerance in (rtol, atol):
+        valid = valid & (tolerance >= low) & (tolerance <= high)
+    duration = jnp.where(valid, duration, 1.0)
+    rtol = jnp.where(valid, rtol, DEFAULT_RTOL)
+    atol = jnp.where(valid, atol, DEFAULT_ATOL)
     strain = initial_state.strain
     if strain is None:
         strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
@@ -297,20 +353,38 @@ def _solve(
         dt0=None,
         y0=y0,
         args=args,
-        saveat=diffrax.SaveAt(ts=save_times),
+        # The second save is how far the solver got (diffrax saves t1 at the time it
+        # stopped), for the error message of a run that ran out of steps.
+        saveat=diffrax.SaveAt(
+            subs=(
+                diffrax.SubSaveAt(ts=save_times),
+                diffrax.SubSaveAt(t1=True, fn=lambda t, y, args: t),
+            )
+        ),
         stepsize_controller=controller,
         max_steps=max_steps,
         adjoint=adjoint,
         progress_meter=progress_meter,
         throw=False,
     )
+    time_reached = jax.lax.stop_gradient(solution.ys[1][-1])
+    nan = jnp.asarray(jnp.nan)
+    solution = eqx.tree_at(
+        lambda s: (s.ts, s.ys, s.result),
+        solution,
+        (
+            jnp.where(valid, solution.ts[0], nan),
+            jnp.where(valid, solution.ys[0], nan),
+            diffrax.RESULTS.where(valid, solution.result, diffrax.RESULTS.internal_error),
+        ),
+    )
     if has_switches:
         ys = _at_physical_times(solution.ys, solution.ts, model, time_map)
         solution = eqx.tree_at(lambda s: s.ys, solution, ys)
-    return _result(model, solution)
+    return _result(model, solution, jnp.where(valid, time_reached, 0.0))
 
 
-def _result(model: ModalModel | LinearisedModel, solution) -> SimulationResult:
+def _result(model: ModalModel | LinearisedModel, solution, time_reached=None) -> SimulationResult:
     def outputs(t, y):
         q, qdot = model.unpack(y)
         tension_a, tension_b = model.end_tensions(t, q)
@@ -332,6 +406,7 @@ def _result(model: ModalModel | LinearisedModel, solution) -> SimulationResult:
         num_rejected_steps=solution.stats["num_rejected_steps"],
         result=solution.result,
         num_modes=model.system.num_modes,
+        time_reached=time_reached,
     )
 
 
@@ -383,8 +458,9 @@ def simulate(
         duration = float(orbits) * float(orbit.period)
     if not np.isfinite(duration) or duration <= 0:
         raise ValueError(f"duration = {duration} s; give a positive duration.")
-    if num_saves < 2:
-        raise ValueError(f"num_saves = {num_saves}; save at least 2 points.")
+    _check_whole("num_saves", num_saves, 2)
+    _check_tolerance("rtol", rtol)
+    _check_tolerance("atol", atol)
     if initial_state is None:
         initial_state = TetherState(system.num_modes)
     if initial_state.num_modes != system.num_modes:
@@ -410,6 +486,8 @@ def simulate(
                 f"initial_state.{name} = {np.asarray(value)} is not finite; give finite numbers."
             )
     _check_law_over(law, system, duration)
+    _check_amplitudes(initial_state, law)
+    physical.check_before_run(system, orbit, law, duration)
     model = ModalModel(system, orbit, law, tuple(forces))
     if equations == "linearised":
         model = LinearisedModel(model, reference_pitch)
@@ -446,13 +524,31 @@ def _check_law_over(law, system, duration) -> None:
         )
 
 
+def _check_amplitudes(initial_state, law) -> None:
+    """Initial modal amplitudes larger than the tether itself describe no tether."""
+    length = float(law(0.0).length)
+    for name in ("in_plane", "out_of_plane"):
+        value = getattr(initial_state, name)
+        if value is None:
+            continue
+        largest = float(np.max(np.abs(np.asarray(value)), initial=0.0))
+        if largest > length:
+            raise ValueError(
+                f"initial_state.{name} has an amplitude of {largest:.4g} m, more than the "
+                f"initial tether length {length:.4g} m; give amplitudes below the length."
+            )
+
+
 def _raise_on_failure(result: SimulationResult, orbit, duration, max_steps) -> None:
     finite = np.all(np.isfinite(np.asarray(result.coordinates)), axis=-1) & np.all(
         np.isfinite(np.asarray(result.velocities)), axis=-1
     )
     period = float(orbit.period)
     if not bool(result.succeeded):
-        reached = float(np.asarray(result.time)[finite][-1]) if finite.any() else 0.0
+        if result.time_reached is not None:
+            reached = float(result.time_reached)
+        else:
+            reached = float(np.asarray(result.time)[finite][-1]) if finite.any() else 0.0
         message = diffrax.RESULTS[result.result]
         if result.result == diffrax.RESULTS.max_steps_reached:
             raise SimulationError(

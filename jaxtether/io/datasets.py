@@ -10,6 +10,7 @@ import pathlib
 import numpy as np
 
 from ..simulate import SimulationResult
+from .safety import atomic_path
 
 _SERIES = {
     # name: (unit, long name, getter)
@@ -90,7 +91,9 @@ def to_dataset(result: SimulationResult, attributes: dict | None = None):
 
 
 def write_netcdf(result: SimulationResult, path, attributes: dict | None = None) -> pathlib.Path:
-    """Write the Dataset of `to_dataset` to a NetCDF file."""
+    """Write the Dataset of `to_dataset` to a NetCDF file (atomically)."""
     path = pathlib.Path(path)
-    to_dataset(result, attributes).to_netcdf(path, engine="scipy")
+    dataset = to_dataset(result, attributes)
+    with atomic_path(path) as temporary:
+        dataset.to_netcdf(temporary, engine="scipy")
     return path

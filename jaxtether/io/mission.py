@@ -361,6 +361,13 @@ def _check_consistency(mission: dict) -> None:
                 raise MissionError(
                     f"{path} = {amplitudes!r}: every entry must be a finite number (m)"
                 )
+        length = law["initial_length_km"] * 1e3
+        largest = max((abs(value) for value in amplitudes), default=0.0)
+        if largest > length:
+            raise MissionError(
+                f"{path} = {amplitudes!r}: an amplitude of {largest:g} m exceeds the initial "
+                f"tether length {length:g} m (law.initial_length_km); give amplitudes below it"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -552,9 +559,16 @@ def load_mission(path) -> Mission:
     """Parse and validate a mission file."""
     path = pathlib.Path(path)
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as error:
         raise MissionError(f"{path}: cannot read the mission file ({error.strerror})") from error
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise MissionError(
+            f"mission: not UTF-8 text (byte {error.start} is {data[error.start]:#04x}); "
+            "save the file as UTF-8, as TOML requires"
+        ) from error
     return loads_mission(text)
 
 

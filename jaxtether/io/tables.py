@@ -6,6 +6,7 @@ import pathlib
 import numpy as np
 
 from ..simulate import SimulationResult
+from .safety import atomic_path, atomic_write_text
 
 _CSV_MODES = 3  # the column scheme of the paper cases carries B1..B3 and A1..A3
 
@@ -37,7 +38,10 @@ def write_csv(result: SimulationResult, path) -> pathlib.Path:
     path = pathlib.Path(path)
     columns = _columns(result)
     table = np.column_stack(list(columns.values()))
-    np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    with atomic_path(path) as temporary:
+        np.savetxt(
+            temporary, table, delimiter=",", header=",".join(columns), comments="", fmt="%.10g"
+        )
     return path
 
 
@@ -54,7 +58,5 @@ def extrema(result: SimulationResult, series: np.ndarray) -> dict[str, float]:
 
 
 def write_summary(summary: dict, path) -> pathlib.Path:
-    """Write a JSON summary (indented, keys in insertion order)."""
-    path = pathlib.Path(path)
-    path.write_text(json.dumps(summary, indent=2) + "\n")
-    return path
+    """Write a JSON summary (indented, keys in insertion order), atomically."""
+    return atomic_write_text(path, json.dumps(summary, indent=2) + "\n")

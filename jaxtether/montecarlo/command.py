@@ -61,28 +61,55 @@ def run(arguments) -> int:
 
         errors_as_nan()
         enable_compilation_cache()
-    summary = run_montecarlo(
-        config,
-        arguments.out,
-        backend=arguments.backend,
-        scheduler=arguments.scheduler,
-        workers=arguments.workers,
-        processes=not arguments.threads,
-        devices=arguments.devices,
-        progress=not arguments.no_progress,
-    )
-    statistics = write_report(config, arguments.out)
+    from ..io.safety import OutputError, check_writable_output_dir
+
+    try:
+        check_writable_output_dir(arguments.out)
+        run_montecarlo(
+            config,
+            arguments.out,
+            backend=arguments.backend,
+            scheduler=arguments.scheduler,
+            workers=arguments.workers,
+            processes=not arguments.threads,
+            devices=arguments.devices,
+            progress=not arguments.no_progress,
+        )
+        statistics = write_report(config, arguments.out)
+    except OutputError as error:
+        print(error, file=sys.stderr)
+        return 2
+    except (ValueError, RuntimeError) as error:  # a damaged or foreign --out, bad devices
+        print(
+            f"{arguments.out}: {error}" if str(arguments.out) not in str(error) else error,
+            file=sys.stderr,
+        )
+        return 2
     outcomes = statistics["outcomes"]
     rows = {row["quantity"]: row for row in statistics["percentiles"]}
     pitch = rows.get("peak_pitch_deg", {})
+    files = ", ".join(["statistics.json", *statistics["files"]])
     print(
         f"{outcomes['runs']} runs ({outcomes['succeeded']} succeeded; results "
         f"{outcomes['results']}); peak |pitch| median {pitch.get('p50', float('nan')):.2f} "
-        f"deg, 95th percentile {pitch.get('p95', float('nan')):.2f} deg. Wrote "
-        f"{arguments.out}/summary.parquet, statistics.json, percentiles.csv, exceedance.csv, "
-        "fan_chart.png, histograms.png."
+        f"deg, 95th percentile {pitch.get('p95', float('nan')):.2f} deg over the "
+        f"{outcomes['in_statistics']} usable runs. Wrote {files} in {arguments.out}."
     )
-    del summary
+    if outcomes["in_statistics"] == 0:
+        print(
+            f"{arguments.out}: no run is usable (none succeeded and is physically possible), "
+            "so no fan chart or histograms were written; see summary.parquet (columns "
+            "result, physical) and the config's uncertain inputs.",
+            file=sys.stderr,
+        )
+    if outcomes["not_physical"]:
+        print(
+            f"WARNING: {outcomes['not_physical']} of {outcomes['runs']} runs are physically "
+            "impossible (summary.parquet column physical = false, with the flags "
+            "ground_impact, compression, excess_strain, tumbling); they are left out of the "
+            "statistics and plots.",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -126,8 +126,16 @@ class MonteCarloConfig:
         if self.orbits is not None and not (math.isfinite(self.orbits) and self.orbits > 0):
             raise ValueError(f"orbits = {self.orbits}; give a positive number of orbits.")
         for name in ("rtol", "atol"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} = {getattr(self, name)}; give a tolerance > 0.")
+            value = getattr(self, name)
+            # The same range as jaxtether.simulate.TOLERANCE_RANGE (finite, 1e-14 .. 1e-2).
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and 1e-14 <= value <= 1e-2)
+            ):
+                raise ValueError(
+                    f"{name} = {value!r}; give a finite tolerance in 1e-14 .. 1e-2 (default 1e-08)."
+                )
         if self.solver not in SOLVERS:
             raise ValueError(f"solver = {self.solver!r}; use one of {sorted(SOLVERS)}.")
         check_uncertainties(self.uncertainties, self.num_modes, self.drag)

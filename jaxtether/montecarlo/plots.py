@@ -5,7 +5,8 @@ import pathlib
 import numpy as np
 import pandas as pd
 
-from .statistics import fan_bands
+from ..io.safety import atomic_path
+from .statistics import fan_bands, usable
 
 
 def _pyplot():
@@ -20,7 +21,7 @@ def _pyplot():
 def fan_chart(summary: pd.DataFrame, traces: pd.DataFrame, path: str | pathlib.Path, title=""):
     """Pitch (deg) and $B_1$ (m) against orbits: median, 25-75 % and 5-95 % bands."""
     plt = _pyplot()
-    runs = summary.loc[summary["succeeded"], "run"]
+    runs = summary.loc[usable(summary), "run"]
     figure, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for axis, column, label in (
         (axes[0], "pitch_deg", "pitch (deg)"),
@@ -36,14 +37,15 @@ def fan_chart(summary: pd.DataFrame, traces: pd.DataFrame, path: str | pathlib.P
     axes[1].set_xlabel("orbits")
     axes[0].set_title(title or f"{len(runs)} successful runs")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=120, format="png")
     plt.close(figure)
 
 
 def histograms(summary: pd.DataFrame, path: str | pathlib.Path, title=""):
     """Histograms of peak |pitch|, peak |B1|, minimum tension and final pitch."""
     plt = _pyplot()
-    good = summary[summary["succeeded"]]
+    good = summary[usable(summary)]
     columns = (
         ("peak_pitch_deg", "peak |pitch| (deg)"),
         ("peak_in_plane_1_m", "peak |$B_1$| (m)"),
@@ -59,5 +61,6 @@ def histograms(summary: pd.DataFrame, path: str | pathlib.Path, title=""):
         axis.set_ylabel("runs")
     figure.suptitle(title or f"{len(good)} successful runs")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=120, format="png")
     plt.close(figure)

@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
+from .. import physical
 from ..models.modal import ModalModel
 from ..simulate import SimulationResult, solve
 from ..state import TetherState
@@ -67,8 +68,8 @@ def trace_indices(config: MonteCarloConfig) -> tuple[int, ...]:
     )
 
 
-def _summarise(result: SimulationResult, traces: tuple[int, ...]):
-    """Per-run reductions (inside the compiled batch)."""
+def _summarise(result: SimulationResult, traces: tuple[int, ...], model=None):
+    """Per-run reductions (inside the compiled batch); with `model`, the physical flags."""
     q = result.coordinates
     finite = jnp.all(jnp.isfinite(q), axis=-1) & jnp.all(jnp.isfinite(result.velocities), axis=-1)
 
@@ -102,6 +103,14 @@ def _summarise(result: SimulationResult, traces: tuple[int, ...]):
         ),
         "all_finite": jnp.all(finite),
     }
+    if model is not None:
+        # The same extremes and flags as `jaxtether run` (jaxtether/physical.py).
+        quantities = physical.physical_quantities(result, model.system, model.orbit)
+        flags = physical.flags_from_quantities(quantities, model.system.tension_only)
+        summary["lowest_subsatellite_altitude_m"] = quantities["lowest_subsatellite_altitude_m"]
+        summary["max_strain"] = quantities["max_strain"]
+        summary["max_abs_angle_deg"] = quantities["max_abs_angle_deg"]
+        summary.update(flags)
     index = jnp.asarray(traces)
     trace = {
         "orbits": result.orbits[index],
@@ -132,7 +141,7 @@ def _run_batch(model, state, inputs, duration, rtol, atol, *, num_saves, max_ste
             max_steps=max_steps,
             solver=solver,
         )
-        return _summarise(result, traces)
+        return _summarise(result, traces, run_model)
 
     return jax.vmap(one)(inputs)
 
@@ -180,6 +189,11 @@ def _frames(config, runs, inputs, summary, trace, series):
         columns[name] = np.asarray(values)[:count]
     columns["num_steps"] = columns["num_steps"].astype(np.int64)
     columns["slack"] = columns["min_tension_N"] <= 0.0
+    flags = [name for name in physical.FLAG_NAMES if name in columns]
+    if flags:
+        # A run is physical when it raised no flag; a failed run is judged on what it
+        # reached, and counts as neither success nor result in the statistics.
+        columns["physical"] = ~np.any([np.asarray(columns[name]) for name in flags], axis=0)
     for name in sorted(inputs):
         columns[f"input_{name}"] = np.asarray(inputs[name])[:count]
     summary_frame = pd.DataFrame(columns)
@@ -223,6 +237,10 @@ def _exception_frames(config, runs, inputs, error):
         "num_steps": np.zeros(count, dtype=np.int64),
         "all_finite": np.zeros(count, dtype=bool),
         **{name: nan for name in SUMMARY_COLUMNS if name != "num_steps"},
+        "lowest_subsatellite_altitude_m": nan,
+        "max_strain": nan,
+        "max_abs_angle_deg": nan,
+        **{name: np.zeros(count, dtype=bool) for name in physical.FLAG_NAMES},
     }
     points = config.trace_points
     trace = {

@@ -45,7 +45,7 @@ def percentile_table(summary: pd.DataFrame) -> pd.DataFrame:
 
     Over the runs that succeeded (a failed run's peaks cover only the time it reached).
     """
-    good = summary[summary["succeeded"]]
+    good = summary[usable(summary)]
     rows = []
     for column in SUMMARY_COLUMNS:
         if column not in good:
@@ -68,7 +68,7 @@ def exceedance_table(summary: pd.DataFrame, thresholds: dict) -> pd.DataFrame:
 
     For `min_tension_N` the event is $X < x$ (tension falling below a floor).
     """
-    good = summary[summary["succeeded"]]
+    good = summary[usable(summary)]
     rows = []
     for column, values in thresholds.items():
         if column not in good:
@@ -96,11 +96,30 @@ def exceedance_table(summary: pd.DataFrame, thresholds: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def usable(summary: pd.DataFrame) -> pd.Series:
+    """The runs the statistics cover: solved to the end and physically possible.
+
+    A run flagged by `jaxtether.physical` (column `physical` false: ground impact,
+    compression without `tension_only`, excess strain or tumbling) describes nothing
+    real, so its numbers are kept in the summary but enter no percentile, exceedance or
+    plot. Studies stored before the column existed count every successful run.
+    """
+    good = summary["succeeded"].astype(bool)
+    if "physical" in summary:
+        good = good & summary["physical"].fillna(True).astype(bool)
+    return good
+
+
 def outcome_counts(summary: pd.DataFrame) -> dict:
-    """Runs, successes, failures by solver result, and slack runs."""
+    """Runs, successes, physically impossible runs, failures by solver result, slack runs."""
+    not_physical = 0
+    if "physical" in summary:
+        not_physical = int((~summary["physical"].fillna(True).astype(bool)).sum())
     return {
         "runs": int(len(summary)),
         "succeeded": int(summary["succeeded"].sum()),
+        "not_physical": not_physical,
+        "in_statistics": int(usable(summary).sum()),
         "results": {k: int(v) for k, v in summary["result"].value_counts().items()},
         "slack": int(summary["slack"].sum()),
         "slack_fraction": float(summary["slack"].mean()) if len(summary) else math.nan,

@@ -1,6 +1,7 @@
 """`run_montecarlo`: a whole study, resumable, on this machine or a Dask cluster."""
 
 import os
+import sys
 import time
 
 import pandas as pd
@@ -65,6 +66,8 @@ def run_montecarlo(
     store = ResultStore(out, config)
     store.open()
     done = store.finished_chunks()
+    for line in store.redone:
+        print(f"{out}: {line}", file=sys.stderr, flush=True)
     remaining = [chunk for chunk in range(config.num_chunks) if chunk not in done]
     done_runs = sum(
         min(config.chunk_size, config.num_runs - chunk * config.chunk_size) for chunk in done
@@ -100,5 +103,11 @@ def run_montecarlo(
     finally:
         bar.close()
     summary = store.read_summary()
+    if len(summary) != config.num_runs or set(summary["run"]) != set(range(config.num_runs)):
+        raise RuntimeError(
+            f"{out}: the stored chunks hold {len(summary)} of the study's {config.num_runs} "
+            "runs after the study finished; run the same command again to recompute the "
+            "missing chunks."
+        )
     store.write_final(summary)
     return summary

@@ -1,0 +1,145 @@
+"""Checks that a run describes something physically possible, before and after it.
+
+A run can integrate cleanly and still describe nothing real: a tether longer than the
+orbit's altitude puts the subsatellite underground; without `tension_only` the modal
+model lets the tether push (negative tension); a strain of several hundred per cent is
+far outside any tether material; a pitch past 90 deg is a tumbling system, outside the
+small-libration setting of the paper (docs/physics.md). `check_before_run` rejects what
+the inputs already decide; `physical_flags` flags what only the run shows. The command
+line puts the flags in every summary (docs/missions.md, "Reliability").
+
+Geometry (straight tether, spherical Earth of the equatorial radius, the altitude datum of
+mission files): the centre of mass S follows the orbit at radius $R_0(t)$; the
+centre of mass lies at $d = (\\rho_c L^2/2 + m_b L)/m$ from the attachment point towards
+the subsatellite, so the subsatellite is at $\\ell = L(1 + \\epsilon) - d$ below S along the
+tether, and its altitude is $R_0 - \\ell\\cos\\alpha\\cos\\gamma - R_E$ (pitch $\\alpha$
+and roll $\\gamma$ from the downward local vertical). The transverse modes (metres, on
+kilometres of tether) are neglected.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .constants import EARTH_EQUATORIAL_RADIUS
+
+MAX_STRAIN = 0.1
+"""Largest axial strain accepted as physical (dimensionless).
+
+Tether fibres break far below it: Kevlar 49 at about 2.4 %, polyethylene (Dyneema) at
+about 3.5 % (manufacturers' data sheets); 10 % is the bound the mission files already put
+on an initial strain, kept here so that only gross failures are flagged.
+"""
+MAX_ANGLE_DEG = 90.0
+"""|pitch| or |roll| beyond it (deg) means the system tumbles."""
+
+FLAG_NAMES = ("ground_impact", "compression", "excess_strain", "tumbling")
+"""The flags of `physical_flags`, in the order they are reported."""
+
+
+def subsatellite_distance(system, length, strain=0.0):
+    """Distance (m) from the centre of mass S to the subsatellite along a straight tether.
+
+    **Arguments:** `system` (`TetherSystem`), unstretched `length` $L$ (m), axial
+    `strain` $\\epsilon$.
+    """
+    total = system.shuttle_mass + system.subsatellite_mass
+    attachment = (system.line_density * length**2 / 2 + system.subsatellite_mass * length) / total
+    return length * (1.0 + strain) - attachment
+
+
+def check_before_run(system, orbit, law, duration, samples: int = 2001) -> None:
+    """Reject a run whose subsatellite would reach the ground (or leave the atmosphere
+    models' range, which starts at the surface) whatever the dynamics.
+
+    The lowest possible altitude is that of a subsatellite straight below S at the
+    perigee, with the longest unstretched length of the law over `duration` (s),
+    sampled at `samples` times.
+
+    **Raises:** `ValueError` naming the numbers and the fix.
+    """
+    times = np.linspace(0.0, float(duration), samples)
+    lengths = np.asarray(jax.vmap(lambda t: law(t).length)(jnp.asarray(times)))
+    longest = float(np.max(lengths))
+    perigee = float(orbit.semi_major_axis) * (1.0 - float(orbit.eccentricity))
+    lowest = perigee - float(subsatellite_distance(system, longest)) - EARTH_EQUATORIAL_RADIUS
+    if lowest < 0:
+        raise ValueError(
+            f"the subsatellite would be {-lowest / 1e3:.1f} km below the Earth's surface: "
+            f"the tether reaches {longest / 1e3:.1f} km and the perigee altitude is "
+            f"{(perigee - EARTH_EQUATORIAL_RADIUS) / 1e3:.1f} km; shorten the tether or "
+            "raise the orbit."
+        )
+
+
+def physical_quantities(result, system, orbit) -> dict:
+    """The extremes the flags are judged on, from a `SimulationResult` (jittable).
+
+    **Returns:** a dict of scalars: `lowest_subsatellite_altitude_m` (m), `min_tension_N`
+    (N, the smaller end tension), `max_strain`, `max_abs_angle_deg` (deg, pitch or roll),
+    over the saved points that are finite.
+    """
+    finite = jnp.all(jnp.isfinite(result.coordinates), axis=-1) & jnp.all(
+        jnp.isfinite(result.velocities), axis=-1
+    )
+    radius = jax.vmap(lambda t: orbit.state(t).radius)(jnp.where(finite, result.time, 0.0))
+    below = subsatellite_distance(system, result.length, result.strain) * (
+        jnp.cos(result.pitch) * jnp.cos(result.roll)
+    )
+    altitude = radius - below - EARTH_EQUATORIAL_RADIUS
+    tension = jnp.minimum(result.tension_shuttle, result.tension_subsatellite)
+    angle = jnp.maximum(jnp.abs(result.pitch_deg), jnp.abs(result.roll_deg))
+    return {
+        "lowest_subsatellite_altitude_m": jnp.min(jnp.where(finite, altitude, jnp.inf)),
+        "min_tension_N": jnp.min(jnp.where(finite, tension, jnp.inf)),
+        "max_strain": jnp.max(jnp.where(finite, result.strain, -jnp.inf)),
+        "max_abs_angle_deg": jnp.max(jnp.where(finite, angle, -jnp.inf)),
+    }
+
+
+def flags_from_quantities(quantities: dict, tension_only: bool) -> dict:
+    """The flags (true: impossible) from `physical_quantities`; works on arrays too."""
+    compression = quantities["min_tension_N"] < 0
+    if tension_only:
+        # A tension-only tether goes slack instead of pushing: no compression to flag.
+        compression = compression & False
+    return {
+        "ground_impact": quantities["lowest_subsatellite_altitude_m"] < 0,
+        "compression": compression,
+        "excess_strain": quantities["max_strain"] > MAX_STRAIN,
+        "tumbling": quantities["max_abs_angle_deg"] > MAX_ANGLE_DEG,
+    }
+
+
+def physical_flags(result, system, orbit) -> tuple[dict, dict]:
+    """The flags of a finished run and the quantities behind them, as plain Python.
+
+    **Returns:** `(flags, quantities)`: `flags` maps each of `FLAG_NAMES` to a bool
+    (true: that impossibility happened), `quantities` the numbers of
+    `physical_quantities` as floats.
+    """
+    quantities = {
+        name: float(value) for name, value in physical_quantities(result, system, orbit).items()
+    }
+    flags = {
+        name: bool(value)
+        for name, value in flags_from_quantities(quantities, system.tension_only).items()
+    }
+    return flags, quantities
+
+
+def describe(flags: dict, quantities: dict) -> str:
+    """One line naming the raised flags with their numbers."""
+    parts = []
+    if flags.get("ground_impact"):
+        altitude = quantities["lowest_subsatellite_altitude_m"] / 1e3
+        parts.append(f"ground impact (subsatellite altitude {altitude:.1f} km)")
+    if flags.get("compression"):
+        parts.append(
+            f"compression without tension_only (tension {quantities['min_tension_N']:.3g} N)"
+        )
+    if flags.get("excess_strain"):
+        parts.append(f"strain {quantities['max_strain']:.3g} > {MAX_STRAIN:g}")
+    if flags.get("tumbling"):
+        parts.append(f"tumbling (|angle| {quantities['max_abs_angle_deg']:.0f} deg > 90 deg)")
+    return "; ".join(parts)

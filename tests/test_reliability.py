@@ -1,0 +1,618 @@
+"""Reliability (issue 17): confined and atomic outputs, checked resumes, failures that
+are failures, physically impossible runs flagged, one-line errors instead of tracebacks.
+
+One test group per class of the issue. The simulations are tiny (a 1 km fixed tether,
+N = 0 or 1, a few seconds of flight) so that the file runs in well under a minute.
+"""
+
+import json
+import os
+import pathlib
+import string
+import subprocess
+import sys
+import time
+import tomllib
+
+import jax
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import jaxtether as jt
+from jaxtether import cli, physical
+from jaxtether.io import safety
+from jaxtether.io.mission import SCHEMA, MissionError, load_mission, loads_mission
+
+# A 1 km tether at fixed length for 20 s, N = 0: a few hundred milliseconds of solve.
+# The command-line tests share few compiled shapes (N = 0; static or given initial
+# strain; max_steps), so that the file compiles the solve only a handful of times.
+TINY = """
+[system]
+num_modes = {modes}
+{system}
+[orbit]
+altitude_km = 220.0
+
+[law]
+type = "fixed"
+initial_length_km = 1.0
+
+[initial_state]
+{state}
+[simulation]
+duration_s = {duration}
+num_saves = 11
+
+[output]
+name = "tiny"
+formats = {formats}
+"""
+
+
+def _tiny(
+    tmp_path,
+    modes=0,
+    system="",
+    state="",
+    duration=20.0,
+    formats='["csv", "json", "netcdf", "png"]',
+    name="tiny.toml",
+) -> pathlib.Path:
+    path = tmp_path / name
+    path.write_text(
+        TINY.format(modes=modes, system=system, state=state, duration=duration, formats=formats)
+    )
+    return path
+
+
+def _one_line_error(capsys) -> str:
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert "Traceback" not in captured.err
+    return lines[0]
+
+
+# -- 1. writes outside --out ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name, message",
+    [
+        ("/tmp/victim.txt", "absolute path"),
+        ("../../victim.txt", r"'\.\.' would leave --out"),
+        ("sub/../../victim.txt", r"'\.\.' would leave --out"),
+        ("", "give a file name relative to --out"),
+        (None, "give a file name relative to --out"),
+    ],
+)
+def test_confined_path_rejects_escapes_naming_the_key(tmp_path, name, message):
+    with pytest.raises(safety.OutputError, match=rf"optimiser\.history = .*{message}"):
+        safety.confined_path(tmp_path / "out", name, "optimiser.history")
+
+
+def test_confined_path_follows_symlinks(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (out / "link").symlink_to(outside)
+    with pytest.raises(safety.OutputError, match="outside --out.*symbolic link"):
+        safety.confined_path(out, "link/history.jsonl", "optimiser.history")
+    (out / "inner").mkdir()
+    (out / "inside").symlink_to(out / "inner")
+    assert safety.confined_path(out, "inside/h.jsonl", "k") == out / "inside" / "h.jsonl"
+    assert safety.confined_path(out, "sub/history.jsonl", "k") == out / "sub" / "history.jsonl"
+
+
+def test_unusable_out_is_refused_before_anything(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("keep me")
+    with pytest.raises(safety.OutputError, match="is a file, not a directory"):
+        safety.check_writable_output_dir(a_file)
+    with pytest.raises(safety.OutputError, match="is a file, so no directory"):
+        safety.check_writable_output_dir(a_file / "sub" / "dir")
+    assert a_file.read_text() == "keep me"
+    made = safety.check_writable_output_dir(tmp_path / "new" / "dir")
+    assert made.is_dir() and list(made.iterdir()) == []  # the probe file is gone
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_out_is_refused(tmp_path):
+    read_only = tmp_path / "ro"
+    read_only.mkdir()
+    read_only.chmod(0o500)
+    try:
+        with pytest.raises(safety.OutputError, match="cannot write there"):
+            safety.check_writable_output_dir(read_only)
+    finally:
+        read_only.chmod(0o700)
+
+
+def test_run_writes_only_inside_out(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    mission = _tiny(tmp_path)
+    before = set(tmp_path.iterdir())
+    assert cli.main(["--no-cache", "run", str(mission), "--out", "out"]) == 0
+    assert set(tmp_path.iterdir()) - before == {tmp_path / "out"}
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "tiny.csv",
+        "tiny.json",
+        "tiny.nc",
+        "tiny.png",
+    ]
+
+
+# -- 3. atomic outputs, complete sets -----------------------------------------------------
+
+
+def test_atomic_write_keeps_the_old_file_on_failure(tmp_path):
+    path = tmp_path / "table.csv"
+    safety.atomic_write_text(path, "old\n")
+    with pytest.raises(RuntimeError, match="killed"):
+        with safety.atomic_path(path) as temporary:
+            temporary.write_text("half a ne")
+            raise RuntimeError("killed")
+    assert path.read_text() == "old\n"
+    assert list(tmp_path.iterdir()) == [path]  # no temporary left behind
+    safety.atomic_write_bytes(path, b"new\n")
+    assert path.read_bytes() == b"new\n"
+
+
+def test_summary_is_last_and_names_its_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["--no-cache", "run", str(_tiny(tmp_path)), "--out", str(out)]) == 0
+    summary = json.loads((out / "tiny.json").read_text())
+    assert sorted(summary["files"]) == ["tiny.csv", "tiny.nc", "tiny.png"]
+    assert safety.verify_digests(summary["files"], out) == []
+    assert summary["physical"] is True and not any(summary["flags"].values())
+    # The summary is the newest file: it was written after the files it names.
+    times = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert times["tiny.json"] >= max(times.values())
+    # A damaged member makes the set recognisably incomplete.
+    (out / "tiny.csv").write_text("t_s\n0\n")
+    assert safety.verify_digests(summary["files"], out) == ["tiny.csv"]
+
+
+def test_fingerprint_is_canonical():
+    a = {"b": 1, "a": [1.0, 2.0], "c": {"y": "x", "x": None}}
+    b = {"c": {"x": None, "y": "x"}, "a": [1.0, 2.0], "b": 1}
+    assert safety.fingerprint(a, {"m": 1}) == safety.fingerprint(b, {"m": 1})
+    assert safety.fingerprint(a, {"m": 1}) != safety.fingerprint(a, {"m": 2})
+    assert safety.fingerprint({"v": 1}) != safety.fingerprint({"v": 1.0})
+    assert safety.fingerprint({"v": float("nan")}) == safety.fingerprint({"v": float("nan")})
+
+
+# -- 5. failures reported as success --------------------------------------------------------
+
+
+def _fixed_model(modes=1):
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=modes)
+    orbit = jt.KeplerOrbit.circular(220e3)
+    law = jt.FixedLength(1e3)
+    return jt.ModalModel(system, orbit, law), jt.TetherState(modes)
+
+
+def test_jitted_solve_with_invalid_numbers_fails():
+    model, state = _fixed_model(0)
+    solve = jax.jit(lambda d, r: jt.solve(model, state, d, rtol=r, num_saves=5))
+    good = solve(10.0, 1e-8)
+    assert bool(good.succeeded) and float(good.time_reached) == 10.0
+    for duration, rtol in ((np.nan, 1e-8), (-10.0, 1e-8), (0.0, 1e-8), (np.inf, 1e-8)):
+        result = solve(duration, rtol)
+        assert not bool(result.succeeded), (duration, rtol)
+        assert np.all(np.isnan(np.asarray(result.coordinates)))
+    for rtol in (np.nan, np.inf, -1e-8, 0.0, 1.0):
+        assert not bool(solve(10.0, rtol).succeeded), rtol
+
+
+@pytest.mark.parametrize(
+    "keywords, message",
+    [
+        ({"duration": np.nan}, "duration = nan s; give a finite, positive duration"),
+        ({"duration": -5.0}, "duration = -5.0 s"),
+        ({"rtol": np.inf}, "rtol = inf is not finite; give a tolerance in 1e-14 .. 0.01"),
+        ({"rtol": np.nan}, "rtol = nan is not finite"),
+        ({"atol": -1e-8}, "atol = -1e-08 is outside 1e-14 .. 0.01"),
+        ({"rtol": 0.5}, "rtol = 0.5 is outside"),
+        ({"num_saves": 2.5}, "num_saves = 2.5; give a whole number >= 2"),
+        ({"num_saves": 1}, "num_saves = 1; give a whole number >= 2"),
+    ],
+)
+def test_solve_rejects_concrete_invalid_numbers(keywords, message):
+    model, state = _fixed_model()
+    arguments = {"duration": 10.0, **keywords}
+    with pytest.raises(ValueError, match=message):
+        jt.solve(model, state, arguments.pop("duration"), **arguments)
+    assert "loosen" not in message
+
+
+@pytest.mark.parametrize(
+    "keywords, message",
+    [
+        ({"rtol": np.nan}, "rtol = nan is not finite"),
+        ({"atol": np.inf}, "atol = inf is not finite"),
+        ({"num_saves": 2.5}, "num_saves = 2.5"),
+        ({"rtol": 1e-20}, "rtol = 1e-20 is outside"),
+    ],
+)
+def test_simulate_rejects_invalid_options(keywords, message):
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=1)
+    with pytest.raises(ValueError, match=message):
+        jt.simulate(
+            system, jt.KeplerOrbit.circular(220e3), jt.FixedLength(1e3), duration=10.0, **keywords
+        )
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1e-8", "0.5", '"1e-8"', "true"])
+def test_montecarlo_config_rejects_bad_tolerances(value):
+    from jaxtether.montecarlo import config_from_dict
+
+    for name in ("rtol", "atol"):
+        data = tomllib.loads(f"[study]\n{name} = {value}\n")
+        with pytest.raises(ValueError, match=f"{name} = .*1e-14 .. 1e-2"):
+            config_from_dict(data)
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1e-8", "0.5", "1e-15"])
+def test_mission_rejects_bad_tolerances(tmp_path, value):
+    text = _tiny(tmp_path).read_text().replace("num_saves = 11", f"num_saves = 11\nrtol = {value}")
+    with pytest.raises(MissionError, match="simulation.rtol"):
+        loads_mission(text)
+
+
+# -- 6. physically impossible runs -----------------------------------------------------------
+
+
+def test_tether_below_ground_is_rejected_before_the_run():
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=1)
+    orbit = jt.KeplerOrbit.circular(220e3)
+    # 500 km of tether at 220 km: the centre of mass sits (1.5e-3 * 500e3**2 / 2 + 150 *
+    # 500e3) / 200150 = 1311 m below the Shuttle, so the subsatellite is 498.7 km below it.
+    with pytest.raises(ValueError, match=r"278\.7 km below the Earth's surface.*raise the orbit"):
+        jt.simulate(system, orbit, jt.FixedLength(500e3), duration=10.0)
+    eccentric = jt.KeplerOrbit.from_perigee_altitude(220e3, 0.1)
+    with pytest.raises(ValueError, match="below the Earth's surface"):
+        jt.simulate(system, eccentric, jt.UniformLaw(1e3, 50.0, 300e3), duration=10_000.0)
+    # 199 km of tether at 220 km: the subsatellite stays 21 km up; accepted (not run).
+    physical.check_before_run(system, orbit, jt.FixedLength(199e3), 10.0)
+
+
+@pytest.mark.parametrize(
+    "amplitudes, message",
+    [
+        ("in_plane_m = [1.0e6]", r"initial_state.in_plane_m = \[1000000.0\].*exceeds"),
+        ("out_of_plane_m = [-2000.0]", "initial_state.out_of_plane_m.*2000 m exceeds"),
+    ],
+)
+def test_absurd_initial_amplitudes_are_rejected(tmp_path, amplitudes, message):
+    with pytest.raises(MissionError, match=message):
+        load_mission(_tiny(tmp_path, modes=1, state=amplitudes))
+    model_state = jt.TetherState(1, in_plane=[5e3])
+    with pytest.raises(ValueError, match="initial_state.in_plane.*more than the initial"):
+        jt.simulate(
+            jt.TetherSystem.shuttle_subsatellite(num_modes=1),
+            jt.KeplerOrbit.circular(220e3),
+            jt.FixedLength(1e3),
+            model_state,
+            duration=10.0,
+        )
+
+
+def _result_with(pitch_deg=0.0, strain=0.001, tension=10.0, length=1e3):
+    """A two-point SimulationResult with the given values (N = 0), for the flags."""
+    coordinates = np.array([[0.0, 0.0, 0.001], [np.deg2rad(pitch_deg), 0.0, strain]])
+    return jt.SimulationResult(
+        time=np.array([0.0, 10.0]),
+        orbits=np.array([0.0, 0.002]),
+        length=np.array([1e3, length]),
+        coordinates=coordinates,
+        velocities=np.zeros_like(coordinates),
+        tension_shuttle=np.array([10.0, tension]),
+        tension_subsatellite=np.array([10.0, tension]),
+        jacobi=np.zeros(2),
+        num_steps=np.array(2),
+        num_accepted_steps=np.array(2),
+        num_rejected_steps=np.array(0),
+        result=jax.numpy.asarray(0),
+        num_modes=0,
+    )
+
+
+@pytest.mark.parametrize(
+    "values, raised",
+    [
+        ({}, set()),
+        ({"pitch_deg": 100.0}, {"tumbling"}),
+        ({"pitch_deg": -270.0}, {"tumbling"}),
+        ({"strain": 4.3}, {"excess_strain"}),
+        ({"tension": -13.0}, {"compression"}),
+        ({"length": 300e3}, {"ground_impact"}),
+        ({"pitch_deg": 120.0, "tension": -1.0}, {"tumbling", "compression"}),
+    ],
+)
+def test_physical_flags(values, raised):
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=0)
+    orbit = jt.KeplerOrbit.circular(220e3)
+    flags, quantities = physical.physical_flags(_result_with(**values), system, orbit)
+    assert {name for name, up in flags.items() if up} == raised
+    assert set(flags) == set(physical.FLAG_NAMES)
+    if not raised:
+        assert physical.describe(flags, quantities) == ""
+    # A tension-only tether goes slack rather than pushing: compression is not a flag.
+    slack = jt.TetherSystem.shuttle_subsatellite(num_modes=0, tension_only=True)
+    assert not physical.physical_flags(_result_with(**values), slack, orbit)[0]["compression"]
+
+
+def test_impossible_run_is_flagged_and_exits_3(tmp_path, capsys):
+    # A compressed start (strain -0.05) without tension_only: the tether pushes.
+    mission = _tiny(tmp_path, state="strain = -0.05")
+    out = tmp_path / "out"
+    assert cli.main(["--no-cache", "run", str(mission), "--out", str(out)]) == 3
+    captured = capsys.readouterr()
+    assert "WARNING: physically impossible run: compression without tension_only" in captured.err
+    assert "peaks at" not in captured.out  # no number presented as a result
+    summary = json.loads((out / "tiny.json").read_text())
+    assert summary["physical"] is False and summary["flags"]["compression"] is True
+    assert summary["physical_quantities"]["min_tension_N"] < 0
+    # (With tension_only the same start is a slack tether: test_physical_flags.)
+
+
+# -- 7. one-line errors instead of tracebacks ----------------------------------------------
+
+
+def test_non_utf8_mission_is_one_line(tmp_path, capsys):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(_tiny(tmp_path).read_bytes().replace(b'"tiny"', b'"t\xe9"'))
+    assert cli.main(["--no-cache", "run", str(path), "--out", str(tmp_path / "o")]) == 2
+    line = _one_line_error(capsys)
+    assert "not UTF-8" in line and "save the file as UTF-8" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("where", ["file", "under_file"])
+def test_bad_out_is_one_line_before_simulating(tmp_path, capsys, monkeypatch, where):
+    a_file = tmp_path / "taken"
+    a_file.write_text("keep")
+    out = a_file if where == "file" else a_file / "sub"
+
+    def no_simulation(*arguments, **keywords):
+        raise AssertionError("simulated before checking --out")
+
+    monkeypatch.setattr(cli, "_simulate_mission", no_simulation)
+    for argv in (
+        ["run", str(_tiny(tmp_path)), "--out", str(out)],
+        ["reproduce", "fig2a", "--out", str(out)],
+    ):
+        assert cli.main(["--no-cache", *argv]) == 2
+        line = _one_line_error(capsys)
+        assert line.startswith(f"--out {out}") and "directory" in line
+    assert a_file.read_text() == "keep"
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["reproduce", "fig2a", "--saves", "1"],
+            "reproduce fig2a --saves: simulation.num_saves = 1",
+        ),
+        (["reproduce", "fig2a", "--num-modes", "99"], "--num-modes: system.num_modes = 99"),
+        (["reproduce", "fig9"], "unknown case 'fig9'"),
+    ],
+)
+def test_reproduce_bad_options_are_one_line(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    assert cli.main(["--no-cache", *argv, "--out", str(out)]) == 2
+    assert message in _one_line_error(capsys)
+    assert not out.exists()
+
+
+def test_pre_run_check_and_solver_failure_are_one_line(tmp_path, capsys):
+    below = (
+        _tiny(tmp_path).read_text().replace("initial_length_km = 1.0", "initial_length_km = 500.0")
+    )
+    path = tmp_path / "below.toml"
+    path.write_text(below)
+    assert cli.main(["--no-cache", "run", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert "below the Earth's surface" in _one_line_error(capsys)
+    # An axial vibration (initial strain 0.01, period about 11 s) over 5000 s needs far
+    # more than 10 steps.
+    steps = _tiny(tmp_path, state="strain = 0.01").read_text()
+    steps = steps.replace("num_saves = 11", "num_saves = 11\nmax_steps = 10")
+    path.write_text(steps.replace("duration_s = 20.0", "duration_s = 5000.0"))
+    assert cli.main(["--no-cache", "run", str(path), "--out", str(tmp_path / "o")]) == 2
+    line = _one_line_error(capsys)
+    assert "max_steps = 10 steps and reached only t = " in line and "Raise max_steps" in line
+    assert not list((tmp_path / "o").iterdir())  # nothing written for a failed run
+
+
+def test_no_modes_writes_the_summary(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["--no-cache", "run", str(_tiny(tmp_path, modes=0)), "--out", str(out)]) == 0
+    summary = json.loads((out / "tiny.json").read_text())
+    assert summary["num_modes"] == 0 and summary["max_abs_B1_m"] is None
+    assert "|B1|" not in capsys.readouterr().out
+
+
+# -- 8. misleading messages --------------------------------------------------------------------
+
+
+def test_empty_formats_says_nothing_was_written(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert (
+        cli.main(["--no-cache", "run", str(_tiny(tmp_path, formats="[]")), "--out", str(out)]) == 0
+    )
+    text = capsys.readouterr().out
+    assert "Wrote nothing (output.formats = [])." in text and "Wrote ." not in text
+    assert list(out.iterdir()) == []
+
+
+def test_max_steps_message_gives_how_far_the_solver_got():
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=0)
+    orbit = jt.KeplerOrbit.circular(220e3)
+    state = jt.TetherState(0, strain=0.01)  # an axial vibration of about 11 s period
+    options = dict(duration=5000.0, num_saves=11, max_steps=10)
+    model = jt.ModalModel(system, orbit, jt.FixedLength(1e3))
+    result = jt.solve(model, state, options["duration"], num_saves=11, max_steps=10)
+    reached = float(result.time_reached)
+    # The saves are 500 s apart: the last finite one (0 s) is not how far the solver got.
+    assert 0.0 < reached < 500.0
+    assert np.all(np.isfinite(np.asarray(result.time)[:1]))
+    with pytest.raises(jt.SimulationError, match=rf"reached only t = {reached:.1f} s"):
+        jt.simulate(system, orbit, jt.FixedLength(1e3), state, **options)
+
+
+# -- fuzz: random mission files at `jaxtether run`'s validation ---------------------------------
+
+_KEYS = [(section, key) for section, keys in SCHEMA.items() for key in keys]
+_scalars = st.one_of(
+    st.integers(-(2**63), 2**63 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(string.printable, max_size=12),
+    st.booleans(),
+    st.sampled_from(["static", "uniform", "fixed", "combination", "png", "in", "table"]),
+)
+_values = st.recursive(
+    _scalars,
+    lambda children: (
+        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=5), children, max_size=3)
+    ),
+    max_leaves=8,
+)
+
+
+@st.composite
+def _mission_documents(draw):
+    """Bytes of a mission file: mostly near-valid TOML, sometimes garbage."""
+    kind = draw(st.sampled_from(["near_valid", "random_tables", "garbage"]))
+    if kind == "garbage":
+        return draw(st.binary(max_size=200))
+    base = (
+        {}
+        if kind == "random_tables"
+        else tomllib.loads(
+            TINY.format(modes=1, system="", state="", duration=20.0, formats='["json"]')
+        )
+    )
+    for _ in range(draw(st.integers(0, 4))):
+        if draw(st.booleans()):
+            section, key = draw(st.sampled_from(_KEYS))
+        else:
+            section = draw(st.sampled_from([*SCHEMA, "bogus"]))
+            key = draw(st.text(string.ascii_letters + "_", min_size=1, max_size=8))
+        table = base.setdefault(section, {})
+        value = draw(_values)
+        if isinstance(table, dict):
+            table[key] = value
+        if draw(st.integers(0, 9)) == 0:
+            base[section] = value  # a section that is not a table
+    try:
+        return tomli_w.dumps(base).encode()
+    except (TypeError, ValueError):  # tomli_w cannot write NaN keys and the like
+        return b"[system\n"
+
+
+@settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(document=_mission_documents())
+def test_fuzz_run_validation_gives_a_mission_or_one_line(tmp_path, capsys, monkeypatch, document):
+    path = tmp_path / "fuzz.toml"
+    path.write_bytes(document)
+    validated = []
+
+    def stop_before_simulating(mission, out, label, paper="", progress=False):
+        validated.append(mission)
+        return 0, None
+
+    monkeypatch.setattr(cli, "_simulate_mission", stop_before_simulating)
+    capsys.readouterr()
+    status = cli.main(["--no-cache", "run", str(path), "--out", str(tmp_path / "out")])
+    if status == 0:
+        assert len(validated) == 1 and validated[0].table["output"]["name"]
+    else:
+        assert status == 2
+        line = _one_line_error(capsys)
+        assert line.startswith(str(path))
+
+
+# -- kill -9 during a rerun into the same --out -------------------------------------------------
+
+
+def _check_sets(out: pathlib.Path) -> str:
+    """'complete', 'incomplete' or 'empty'; fails on a set that looks complete but is not."""
+    summaries = list(out.glob("*.json"))
+    if not summaries:
+        return "empty"
+    state = "complete"
+    for path in summaries:
+        summary = json.loads(path.read_text())  # atomic: never a half JSON
+        if safety.verify_digests(summary["files"], out):
+            state = "incomplete"
+            continue
+        # The digests match: the files must be the run the summary describes.
+        table = np.loadtxt(out / "tiny.csv", delimiter=",", skiprows=1, ndmin=2)
+        assert table.shape[0] == summary["num_saves"], path
+        assert np.isclose(
+            np.max(np.abs(table[:, 3])), summary["max_abs_pitch_deg"]["abs_value"], rtol=1e-8
+        )
+    return state
+
+
+def _kill_loop(tmp_path, kills: int, seed: int = 0):
+    random = np.random.default_rng(seed)
+    environment = dict(os.environ, JAXTETHER_CACHE_DIR=str(tmp_path / "cache"))
+    # Two missions whose outputs differ (duration and number of saves), run in turn.
+    second = _tiny(tmp_path, duration=30.0, name="b.toml")
+    second.write_text(second.read_text().replace("num_saves = 11", "num_saves = 17"))
+    missions = [_tiny(tmp_path, duration=20.0, name="a.toml"), second]
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "jaxtether.cli", "run"]
+    # A full run first: warms the compilation cache and times one run.
+    for mission in missions:
+        subprocess.run(
+            [*command, str(mission), "--out", str(out)],
+            env=environment,
+            check=True,
+            capture_output=True,
+        )
+    start = time.perf_counter()
+    subprocess.run(
+        [*command, str(missions[0]), "--out", str(out)],
+        env=environment,
+        check=True,
+        capture_output=True,
+    )
+    span = time.perf_counter() - start
+    states = []
+    for attempt in range(kills):
+        process = subprocess.Popen(
+            [*command, str(missions[attempt % 2]), "--out", str(out)],
+            env=environment,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            process.wait(timeout=float(random.uniform(0.6, 1.05)) * span)
+        except subprocess.TimeoutExpired:
+            process.kill()  # SIGKILL
+            process.wait()
+        states.append(_check_sets(out))
+    return states
+
+
+def test_kill_during_rerun_never_leaves_a_false_complete_set(tmp_path):
+    states = _kill_loop(tmp_path, kills=3)
+    assert len(states) == 3
+
+
+@pytest.mark.slow
+def test_kill_during_rerun_20_times(tmp_path):
+    states = _kill_loop(tmp_path, kills=24, seed=1)
+    # The kills must land both inside the writes and outside them for the test to mean
+    # anything: some sets end complete, some are left visibly incomplete or empty.
+    assert "complete" in states
