@@ -186,6 +186,98 @@ def test_fingerprint_is_canonical():
     assert safety.fingerprint({"v": float("nan")}) == safety.fingerprint({"v": float("nan")})
 
 
+# -- 4. Monte Carlo resume verifies every chunk ---------------------------------------------
+
+MONTECARLO = """
+[study]
+case = "fig2a"
+num_modes = 0
+orbits = 0.01
+num_runs = 4
+seed = 1
+batch_size = 2
+chunk_size = 2
+num_saves = 5
+trace_points = 3
+solver = "tsit5"
+max_steps = {max_steps}
+
+[uncertain.pitch]
+distribution = "normal"
+mean = 0.0
+std = 0.01
+"""
+
+
+def _montecarlo(tmp_path, out, max_steps=4000):
+    from jaxtether.montecarlo import main as montecarlo_main
+
+    config = tmp_path / "study.toml"
+    config.write_text(MONTECARLO.format(max_steps=max_steps))
+    return montecarlo_main([str(config), "--out", str(out), "--no-progress", "--no-cache"])
+
+
+def test_montecarlo_resume_recomputes_missing_and_corrupt_chunks(tmp_path, capsys):
+    import pandas as pd
+
+    out = tmp_path / "study"
+    assert _montecarlo(tmp_path, out) == 0
+    text = capsys.readouterr().out
+    assert "fan_chart.png" in text and "summary.parquet" in text
+    reference = pd.read_parquet(out / "summary.parquet")
+    assert len(reference) == 4 and reference["physical"].all()
+    assert set(physical.FLAG_NAMES) <= set(reference.columns)
+    statistics = json.loads((out / "statistics.json").read_text())
+    assert safety.verify_digests(statistics["files"], out) == []
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert sorted(manifest["chunks"]) == ["0", "1"]
+    chunks = out / "chunks"
+    # A deleted traces file and a truncated summary file: both chunks run again.
+    (chunks / "traces-000001.parquet").unlink()
+    damaged = chunks / "summary-000000.parquet"
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    assert _montecarlo(tmp_path, out) == 0
+    captured = capsys.readouterr()
+    assert "chunk 0: summary-000000.parquet does not match its checksum" in captured.err
+    assert "chunk 1: traces-000001.parquet missing; recomputing it" in captured.err
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "summary.parquet"), reference)
+    # A rerun with every chunk intact recomputes nothing.
+    assert _montecarlo(tmp_path, out) == 0
+    assert "recomputing" not in capsys.readouterr().err
+    # A report over fewer runs than the study has is refused, not drawn.
+    from jaxtether.montecarlo import write_report
+    from jaxtether.montecarlo.config import load_config
+
+    (chunks / "summary-000001.parquet").unlink()
+    with pytest.raises(RuntimeError, match="hold 2 of the study's 4 runs"):
+        write_report(load_config(tmp_path / "study.toml"), out)
+    # A corrupt manifest is one line with the fix.
+    (out / "manifest.json").write_text('{"version": 2, "finger')
+    assert _montecarlo(tmp_path, out) == 2
+    line = _one_line_error(capsys)
+    assert "manifest.json is corrupt" in line and "start the study afresh" in line
+
+
+def test_montecarlo_reports_only_what_it_wrote(tmp_path, capsys):
+    # max_steps = 1: every run fails, so there is nothing to plot.
+    out = tmp_path / "study"
+    assert _montecarlo(tmp_path, out, max_steps=1) == 0
+    captured = capsys.readouterr()
+    assert "fan_chart.png" not in captured.out and "histograms.png" not in captured.out
+    assert "no fan chart or histograms were written" in captured.err
+    assert not (out / "fan_chart.png").exists()
+    statistics = json.loads((out / "statistics.json").read_text())
+    assert statistics["outcomes"]["succeeded"] == 0
+    assert "fan_chart.png" not in statistics["files"]
+
+
+def test_montecarlo_bad_out_is_one_line(tmp_path, capsys):
+    a_file = tmp_path / "taken"
+    a_file.write_text("keep")
+    assert _montecarlo(tmp_path, a_file) == 2
+    assert _one_line_error(capsys).startswith(f"--out {a_file}: is a file")
+
+
 # -- 5. failures reported as success --------------------------------------------------------
 
 

@@ -260,13 +260,21 @@ def _check_value(path: str, key: Key, value):
         raise MissionError(f"{path} = {value!r}: out of range; allowed: {key.allowed}")
 
 
+def _shown(name: str) -> str:
+    """A key as written in a message: bare if plain, else quoted with escapes (so that a
+    key holding control characters cannot break the one-line message)."""
+    return name if name.isidentifier() else repr(name)
+
+
 def validate(raw: dict) -> dict:
     """Check a parsed mission against `SCHEMA`; return it with defaults filled in."""
     if not isinstance(raw, dict):
         raise MissionError("mission: the file must be a TOML table of sections")
     for section in raw:
         if section not in SCHEMA:
-            raise MissionError(f"{section}: unknown section; allowed sections: {', '.join(SCHEMA)}")
+            raise MissionError(
+                f"{_shown(section)}: unknown section; allowed sections: {', '.join(SCHEMA)}"
+            )
     for section in REQUIRED_SECTIONS:
         if section not in raw:
             raise MissionError(
@@ -280,7 +288,7 @@ def validate(raw: dict) -> dict:
         for name in given:
             if name not in keys:
                 raise MissionError(
-                    f"{section}.{name}: unknown key; allowed keys in [{section}]: "
+                    f"{section}.{_shown(name)}: unknown key; allowed keys in [{section}]: "
                     + ", ".join(keys)
                 )
         values = {}
