@@ -30,6 +30,17 @@ Tether fibres break far below it: Kevlar 49 at about 2.4 %, polyethylene (Dyneem
 about 3.5 % (manufacturers' data sheets); 10 % is the bound the mission files already put
 on an initial strain, kept here so that only gross failures are flagged.
 """
+COMPRESSION_TOLERANCE_N = 1.0
+"""Largest push (N) of a tether that is not `tension_only` still counted as slack.
+
+Without `tension_only` the modal model's tension is $EA\,\epsilon$ and may dip below
+zero. A dip of a fraction of a newton is a tether going briefly slack, which the Monte
+Carlo studies report as such (column `slack`: 46 of the 1000 runs of docs/montecarlo.md
+dip below 0 N), so only a tether that pushes harder than this is flagged: the issue's
+50 m/s deployment pushes with 13 N, the Fig. 4 retrieval with about 500 N. The bound is
+a judgement, not a material property: about 2 % of the gravity-gradient tension of a
+100 km tether, and 1.6 times the 0.6 N of a 1 km one.
+"""
 MAX_ANGLE_DEG = 90.0
 """|pitch| or |roll| beyond it (deg) means the system tumbles."""
 
@@ -99,7 +110,7 @@ def physical_quantities(result, system, orbit) -> dict:
 
 def flags_from_quantities(quantities: dict, tension_only: bool) -> dict:
     """The flags (true: impossible) from `physical_quantities`; works on arrays too."""
-    compression = quantities["min_tension_N"] < 0
+    compression = quantities["min_tension_N"] < -COMPRESSION_TOLERANCE_N
     if tension_only:
         # A tension-only tether goes slack instead of pushing: no compression to flag.
         compression = compression & False
@@ -136,7 +147,8 @@ def describe(flags: dict, quantities: dict) -> str:
         parts.append(f"ground impact (subsatellite altitude {altitude:.1f} km)")
     if flags.get("compression"):
         parts.append(
-            f"compression without tension_only (tension {quantities['min_tension_N']:.3g} N)"
+            f"compression without tension_only (tension {quantities['min_tension_N']:.3g} N "
+            f"< -{COMPRESSION_TOLERANCE_N:g} N)"
         )
     if flags.get("excess_strain"):
         parts.append(f"strain {quantities['max_strain']:.3g} > {MAX_STRAIN:g}")

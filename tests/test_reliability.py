@@ -422,6 +422,8 @@ def _result_with(pitch_deg=0.0, strain=0.001, tension=10.0, length=1e3):
         ({"pitch_deg": -270.0}, {"tumbling"}),
         ({"strain": 4.3}, {"excess_strain"}),
         ({"tension": -13.0}, {"compression"}),
+        # A dip of half a newton is a tether going briefly slack, not one that pushes.
+        ({"tension": -0.5}, set()),
         ({"length": 300e3}, {"ground_impact"}),
         ({"pitch_deg": 120.0, "tension": -1.0}, {"tumbling", "compression"}),
     ],
