@@ -132,6 +132,7 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         "num_modes": mission.system.num_modes,
         "equations": mission.simulation["equations"],
         "num_saves": int(mission.simulation["num_saves"]),
+        "duration_s": float(result.time[-1]),
         "num_steps": int(result.num_steps),
         "num_rejected_steps": int(result.num_rejected_steps),
         "wall_time_s": wall,

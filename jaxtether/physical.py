@@ -33,7 +33,7 @@ on an initial strain, kept here so that only gross failures are flagged.
 COMPRESSION_TOLERANCE_N = 1.0
 """Largest push (N) of a tether that is not `tension_only` still counted as slack.
 
-Without `tension_only` the modal model's tension is $EA\,\epsilon$ and may dip below
+Without `tension_only` the modal model's tension is $EA\\,\\epsilon$ and may dip below
 zero. A dip of a fraction of a newton is a tether going briefly slack, which the Monte
 Carlo studies report as such (column `slack`: 46 of the 1000 runs of docs/montecarlo.md
 dip below 0 N), so only a tether that pushes harder than this is flagged: the issue's

@@ -651,6 +651,7 @@ def _check_sets(out: pathlib.Path) -> str:
         # The digests match: the files must be the run the summary describes.
         table = np.loadtxt(out / "tiny.csv", delimiter=",", skiprows=1, ndmin=2)
         assert table.shape[0] == summary["num_saves"], path
+        assert table[-1, 0] == pytest.approx(summary["duration_s"], rel=1e-9), path
         assert np.isclose(
             np.max(np.abs(table[:, 3])), summary["max_abs_pitch_deg"]["abs_value"], rtol=1e-8
         )
@@ -660,28 +661,30 @@ def _check_sets(out: pathlib.Path) -> str:
 def _kill_loop(tmp_path, kills: int, seed: int = 0):
     random = np.random.default_rng(seed)
     environment = dict(os.environ, JAXTETHER_CACHE_DIR=str(tmp_path / "cache"))
-    # Two missions whose outputs differ (duration and number of saves), run in turn.
-    second = _tiny(tmp_path, duration=30.0, name="b.toml")
-    second.write_text(second.read_text().replace("num_saves = 11", "num_saves = 17"))
-    missions = [_tiny(tmp_path, duration=20.0, name="a.toml"), second]
+    # Two missions whose outputs differ (their durations), run in turn. The duration is
+    # traced, so both share one compilation, cached in JAXTETHER_CACHE_DIR.
+    missions = [
+        _tiny(tmp_path, duration=20.0, name="a.toml"),
+        _tiny(tmp_path, duration=30.0, name="b.toml"),
+    ]
     out = tmp_path / "out"
     command = [sys.executable, "-m", "jaxtether.cli", "run"]
-    # A full run first: warms the compilation cache and times one run.
-    for mission in missions:
-        subprocess.run(
-            [*command, str(mission), "--out", str(out)],
-            env=environment,
-            check=True,
-            capture_output=True,
-        )
-    start = time.perf_counter()
+    # A full run of each: the first compiles, the second (a cache hit) times one run.
     subprocess.run(
         [*command, str(missions[0]), "--out", str(out)],
         env=environment,
         check=True,
         capture_output=True,
     )
+    start = time.perf_counter()
+    subprocess.run(
+        [*command, str(missions[1]), "--out", str(out)],
+        env=environment,
+        check=True,
+        capture_output=True,
+    )
     span = time.perf_counter() - start
+    assert _check_sets(out) == "complete"
     states = []
     for attempt in range(kills):
         process = subprocess.Popen(
@@ -700,8 +703,10 @@ def _kill_loop(tmp_path, kills: int, seed: int = 0):
 
 
 def test_kill_during_rerun_never_leaves_a_false_complete_set(tmp_path):
-    states = _kill_loop(tmp_path, kills=3)
-    assert len(states) == 3
+    # Two kills only (each run is a fresh Python process importing JAX); the 24-kill
+    # variant below is marked slow.
+    states = _kill_loop(tmp_path, kills=2)
+    assert len(states) == 2
 
 
 @pytest.mark.slow
