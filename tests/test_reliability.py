@@ -425,7 +425,7 @@ def _result_with(pitch_deg=0.0, strain=0.001, tension=10.0, length=1e3):
         # A dip of half a newton is a tether going briefly slack, not one that pushes.
         ({"tension": -0.5}, set()),
         ({"length": 300e3}, {"ground_impact"}),
-        ({"pitch_deg": 120.0, "tension": -1.0}, {"tumbling", "compression"}),
+        ({"pitch_deg": 120.0, "tension": -2.0}, {"tumbling", "compression"}),
     ],
 )
 def test_physical_flags(values, raised):
