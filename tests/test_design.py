@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from jaxtether.cli import main
+from jaxtether.io.safety import verify_digests
 
 MISSION = """
 [system]
@@ -108,8 +109,8 @@ def test_design_writes_a_complete_verified_summary(design):
     summary = json.loads((out / "summary.json").read_text())
     for side in ("start", "optimised"):
         assert SUMMARY_KEYS <= set(summary[side]), f"{side}: {sorted(summary[side])}"
-    for name in summary["files"]:
-        assert (out / name).is_file(), name
+    # The summary, written last, names every file of the set with its SHA-256.
+    assert verify_digests(summary["files"], out) == []
     assert {
         "optimised.toml",
         "optimised.csv",

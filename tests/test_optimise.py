@@ -331,7 +331,7 @@ def test_command_line_reports_bad_input_before_writing(tmp_path, capsys):
     afile.write_text("")
     for target in (afile, afile / "below"):
         assert main(["optimise", str(good), "--out", str(target)]) == 2
-        assert "is a file, not a directory" in capsys.readouterr().err
+        assert "is a file" in capsys.readouterr().err
     (tmp_path / "bytes.toml").write_bytes(b'mission = "\xff"\n')
     assert main(["optimise", str(tmp_path / "bytes.toml"), "--out", str(out)]) == 2
     assert "not UTF-8" in capsys.readouterr().err

@@ -2,7 +2,6 @@
 
 import argparse
 import json
-import os
 import pathlib
 import sys
 
@@ -22,19 +21,6 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def _fail(message: str) -> int:
     print(f"jaxtether optimise: {message}", file=sys.stderr)
     return 2
-
-
-def check_output_directory(out: pathlib.Path) -> str | None:
-    """Why `out` cannot hold the outputs (a file, under a file, read-only), or None."""
-    for parent in [out, *out.parents]:
-        if parent.exists():
-            if not parent.is_dir():
-                return f"--out {out}: {parent} is a file, not a directory; name a directory."
-
-            if not os.access(parent, os.W_OK | os.X_OK):
-                return f"--out {out}: {parent} is not writable; choose a writable directory."
-            return None
-    return None
 
 
 def _check_resume(out: pathlib.Path, config) -> str | None:
@@ -68,23 +54,24 @@ def run(arguments) -> int:
     if arguments.iterations is not None and arguments.iterations < 0:
         return _fail(f"--iterations {arguments.iterations}: give a whole number >= 0.")
     out = pathlib.Path(arguments.out)
-    problem = check_output_directory(out)
-    if problem:
-        return _fail(problem)
     try:
         config = build(load(arguments.config), arguments.config)
     except ConfigError as error:
-        # Reported before anything is traced or compiled.
+        # Reported before anything is traced, compiled or written.
         return _fail(str(error))
     problem = _check_resume(out, config)
     if problem:
         return _fail(problem)
-    from .design import _atomic_write, run_design
+    from ..io.safety import OutputError, atomic_write_text, check_writable_output_dir
+    from .design import run_design
     from .loop import HistoryError
 
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        check_writable_output_dir(out)
+    except OutputError as error:
+        return _fail(str(error))
     record = dict(config=str(arguments.config), fingerprint=config.fingerprint)
-    _atomic_write(out / RECORD, (json.dumps(record, indent=2) + "\n").encode())
+    atomic_write_text(out / RECORD, json.dumps(record, indent=2) + "\n")
     try:
         summary = run_design(config, out, iterations=arguments.iterations)
     except HistoryError as error:

@@ -29,8 +29,6 @@ iterations = 30
 """
 
 import dataclasses
-import hashlib
-import json
 import math
 import pathlib
 import tomllib
@@ -39,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..deployment import CombinationLaw, ExponentialLaw, UniformLaw
+from ..io import safety
 from ..io.mission import Mission, MissionError, resolve_mission, validate, with_overrides
 from . import objectives as terms
 from .loop import MODES, DeploymentProblem
@@ -621,5 +620,4 @@ def fingerprint(config: dict, mission: Mission) -> str:
         k: v for k, v in trimmed.get("optimiser", {}).items() if k not in ("iterations",)
     }
     trimmed["front"] = {k: v for k, v in trimmed.get("front", {}).items() if k != "iterations"}
-    text = json.dumps({"config": trimmed, "mission": validate(mission.table)}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return safety.fingerprint(trimmed, validate(mission.table))

@@ -18,9 +18,7 @@
 """
 
 import json
-import os
 import pathlib
-import tempfile
 
 import equinox as eqx
 import jax
@@ -30,6 +28,7 @@ from jaxtyping import Array, Float
 
 from ..deployment import AbstractDeploymentLaw, ChebyshevRateLaw, CombinationLaw
 from ..io.mission import Mission, dumps_mission, loads_mission
+from ..io.safety import atomic_path, atomic_write_text, file_digests
 from ..models.modal import ModalModel
 from ..simulate import simulate
 from .config import DesignConfig
@@ -63,45 +62,6 @@ class FixedLaw(AbstractParametrisation):
 
     def law(self, parameters: Float[Array, " 0"]) -> AbstractDeploymentLaw:
         return self.fixed
-
-
-def _readable(temporary: str) -> None:
-    # mkstemp makes the file private (0600); the outputs get the usual umask permissions.
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(temporary, 0o666 & ~mask)
-
-
-def _atomic_write(path: pathlib.Path, data: bytes) -> pathlib.Path:
-    # A temporary file in the same directory, then a rename: a reader never sees half.
-    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    _readable(temporary)
-    try:
-        with os.fdopen(descriptor, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        pathlib.Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _atomic_with(path: pathlib.Path, writer) -> pathlib.Path:
-    """Run `writer(temporary_path)` and rename the result onto `path`."""
-    descriptor, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix
-    )
-    os.close(descriptor)
-    _readable(temporary)
-    try:
-        writer(pathlib.Path(temporary))
-        os.replace(temporary, path)
-    except BaseException:
-        pathlib.Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def law_table(law: AbstractDeploymentLaw) -> dict:
@@ -296,34 +256,25 @@ def run_design(config: DesignConfig, out, *, iterations: int | None = None, log=
     )
     optimised_result, optimised_numbers = verify(optimised_mission)
 
-    written = []
-    written.append(_atomic_write(out / "optimised.toml", dumps_mission(optimised_mission).encode()))
     from ..io import write_csv, write_netcdf
-
-    written.append(_atomic_with(out / "optimised.csv", lambda p: write_csv(optimised_result, p)))
-    written.append(
-        _atomic_with(
-            out / "optimised.nc",
-            lambda p: write_netcdf(
-                optimised_result, p, {"mission": dumps_mission(optimised_mission)}
-            ),
-        )
-    )
     from .plots import plot_before_after, plot_front
 
-    written.append(
-        _atomic_with(
-            out / "before_after.png",
-            lambda p: plot_before_after(
-                start_result, optimised_result, p, title=optimised_mission.output["title"]
-            ),
+    # Every file through a temporary name and a rename (jaxtether.io.safety).
+    written = [atomic_write_text(out / "optimised.toml", dumps_mission(optimised_mission))]
+    with atomic_path(out / "optimised.csv") as temporary:
+        write_csv(optimised_result, temporary)
+    with atomic_path(out / "optimised.nc") as temporary:
+        write_netcdf(optimised_result, temporary, {"mission": dumps_mission(optimised_mission)})
+    with atomic_path(out / "before_after.png") as temporary:
+        plot_before_after(
+            start_result, optimised_result, temporary, title=optimised_mission.output["title"]
         )
-    )
+    written += [out / "optimised.csv", out / "optimised.nc", out / "before_after.png"]
     if front_rows:
-        written.append(_atomic_write(out / "front.csv", _csv(front_rows).encode()))
-        written.append(
-            _atomic_with(out / "front.png", lambda p: plot_front(front_rows, start_numbers, p))
-        )
+        written.append(atomic_write_text(out / "front.csv", _csv(front_rows)))
+        with atomic_path(out / "front.png") as temporary:
+            plot_front(front_rows, start_numbers, temporary)
+        written.append(out / "front.png")
 
     summary = dict(
         mission=config.raw["mission"],
@@ -368,9 +319,10 @@ def run_design(config: DesignConfig, out, *, iterations: int | None = None, log=
                 problem, optimised_mission.law, robust, config.verify_mission
             ),
         )
-    summary["files"] = sorted(p.name for p in written)
-    # The summary last: its presence says the set of files it names is complete.
-    _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    # The summary last, naming its files with their SHA-256: the set is complete exactly
+    # when every file it names has that digest (jaxtether.io.safety.verify_digests).
+    summary["files"] = file_digests(sorted(written), out)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 

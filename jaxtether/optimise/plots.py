@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 
 def plot_before_after(start, optimised, path, title: str = "") -> pathlib.Path:
-    """$L(t)$, pitch, roll, $B_1$, $A_1$ of the starting and the optimised law, against orbits.
+    """$L(t)$, pitch, roll, $B_1$, $A_1$ of the start and the optimised law against orbits (PNG).
 
     `start` and `optimised` are `SimulationResult`s at the verification fidelity.
     """
@@ -48,13 +48,13 @@ def plot_before_after(start, optimised, path, title: str = "") -> pathlib.Path:
     figure.align_ylabels(axes)
     figure.tight_layout()
     path = pathlib.Path(path)
-    figure.savefig(path, dpi=130, format=path.suffix.lstrip(".") or "png")
+    figure.savefig(path, dpi=130, format="png")
     plt.close(figure)
     return path
 
 
 def plot_front(rows: list[dict], start: dict, path) -> pathlib.Path:
-    """Peak $|$pitch$|$ against peak $|B_1|$ of the front's points (verified), start marked."""
+    """Peak $|$pitch$|$ against peak $|B_1|$ of the verified front, start marked (PNG)."""
     figure, axis = plt.subplots(figsize=(5.5, 4.2))
     b1 = [row["peak_b1_m"] for row in rows]
     pitch = [row["peak_pitch_deg"] for row in rows]
@@ -81,6 +81,6 @@ def plot_front(rows: list[dict], start: dict, path) -> pathlib.Path:
     axis.set_title("Pareto front at the mission's deadline (verification fidelity)", fontsize=9)
     figure.tight_layout()
     path = pathlib.Path(path)
-    figure.savefig(path, dpi=130, format=path.suffix.lstrip(".") or "png")
+    figure.savefig(path, dpi=130, format="png")
     plt.close(figure)
     return path
