@@ -24,7 +24,6 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxtether as jt  # noqa: E402
-from jaxtether.models.modal.fast import fast_vector_field  # noqa: E402
 
 
 def _state(model, seed=0):
@@ -71,7 +70,7 @@ def measure(num_modes, evaluations=2000, repeats=5):
     y = _state(model)
     runs = {
         "reference": _looped(_reference_vector_field, evaluations),
-        "fast": _looped(fast_vector_field, evaluations),
+        "fast": _looped(lambda model_, t_, y_: model_.vector_field(t_, y_), evaluations),
     }
     for run in runs.values():
         jax.block_until_ready(run(model, t, y))  # compile

@@ -27,11 +27,13 @@ from .deployment import ExponentialLaw as ExponentialLaw  # noqa: E402
 from .deployment import FixedLength as FixedLength  # noqa: E402
 from .deployment import LengthHistory as LengthHistory  # noqa: E402
 from .deployment import UniformLaw as UniformLaw  # noqa: E402
+from .models.base import AbstractModel as AbstractModel  # noqa: E402
 from .models.lumped import LumpedModel as LumpedModel  # noqa: E402
 from .models.lumped import LumpedState as LumpedState  # noqa: E402
 from .models.lumped import simulate_lumped as simulate_lumped  # noqa: E402
 from .models.lumped import solve_lumped as solve_lumped  # noqa: E402
 from .models.modal import AbstractGeneralisedForce as AbstractGeneralisedForce  # noqa: E402
+from .models.modal import AbstractModalModel as AbstractModalModel  # noqa: E402
 from .models.modal import AerodynamicDrag as AerodynamicDrag  # noqa: E402
 from .models.modal import ForceContext as ForceContext  # noqa: E402
 from .models.modal import LinearisedModel as LinearisedModel  # noqa: E402

@@ -26,7 +26,8 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from . import _validation
 from .atmosphere import geodetic_altitude
-from .models.modal.drag import AerodynamicDrag, orbital_to_inertial, tether_basis
+from .frames import orbital_to_inertial, tether_basis
+from .models.modal.drag import AerodynamicDrag
 from .orbit import KeplerOrbit
 from .state import TetherState
 from .system import TetherSystem

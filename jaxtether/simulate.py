@@ -8,6 +8,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .deployment import AbstractDeploymentLaw
+from .models.base import AbstractModel
 from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
 from .state import TetherState
@@ -44,6 +45,8 @@ class SimulationResult(eqx.Module):
       conserved at fixed length in a circular orbit.
     - `num_steps`, `num_accepted_steps`, `num_rejected_steps`: solver statistics.
     - `result`: the diffrax result code; `succeeded` tells whether it is a success.
+    - `command`: what a feedback law commanded (m/s^2 for rate control, N for tension
+      control; `jaxtether.control`), `None` under a prescribed law.
     """
 
     time: Float[Array, " times"]
@@ -59,6 +62,7 @@ class SimulationResult(eqx.Module):
     num_rejected_steps: Array
     result: diffrax.RESULTS
     num_modes: int = eqx.field(static=True)
+    command: Float[Array, " times"] | None = None
 
     @property
     def pitch(self) -> Float[Array, " times"]:
@@ -110,12 +114,12 @@ class SimulationResult(eqx.Module):
         return to_dataset(self)
 
 
-def _vector_field(t, y, model: ModalModel | LinearisedModel):
+def _vector_field(t, y, model: AbstractModel):
     return model.vector_field(t, y)
 
 
 def solve(
-    model: ModalModel | LinearisedModel,
+    model: AbstractModel,
     initial_state: TetherState,
     duration: float | Array,
     *,
@@ -127,7 +131,7 @@ def solve(
     adjoint: diffrax.AbstractAdjoint | None = None,
     progress: bool = False,
 ) -> SimulationResult:
-    """Integrate `model` from `initial_state` over `duration` (s): pure and jittable.
+    """Integrate `model` (any `AbstractModel`) from `initial_state` over `duration` (s).
 
     Unlike `simulate` it raises nothing on solver failure: check `result.succeeded`.
     Compiled with `equinox.filter_jit`; `num_saves`, `solver`, `max_steps` and
@@ -266,9 +270,9 @@ def _solve(
         strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
     q0 = initial_state.coordinates(strain)
     qdot0 = initial_state.velocities()
-    y0 = model.pack(q0, qdot0)
+    y0 = model.initial_state(q0, qdot0)
     save_times = jnp.linspace(0.0, duration, num_saves)
-    switch_times = model.law.switch_times
+    switch_times = model.switch_times
     has_switches = switch_times.shape[0] > 0  # a shape is static
     # Step onto the law's switches, where L_dot or L_ddot jumps. The switches move with
     # the law's parameters. Integrated in t, their motion would reach the derivative
@@ -310,28 +314,24 @@ def _solve(
     return _result(model, solution)
 
 
-def _result(model: ModalModel | LinearisedModel, solution) -> SimulationResult:
-    def outputs(t, y):
-        q, qdot = model.unpack(y)
-        tension_a, tension_b = model.end_tensions(t, q)
-        return q, qdot, tension_a, tension_b, model.jacobi_integral(t, q, qdot)
-
+def _result(model: AbstractModel, solution) -> SimulationResult:
     times = solution.ts
-    q, qdot, tension_a, tension_b, jacobi = jax.vmap(outputs)(times, solution.ys)
+    saved = jax.vmap(model.outputs)(times, solution.ys)
     return SimulationResult(
         time=times,
         orbits=times / model.orbit.period,
-        length=jax.vmap(lambda t: model.law(t).length)(times),
-        coordinates=q,
-        velocities=qdot,
-        tension_shuttle=tension_a,
-        tension_subsatellite=tension_b,
-        jacobi=jacobi,
+        length=saved.length,
+        coordinates=saved.coordinates,
+        velocities=saved.velocities,
+        tension_shuttle=saved.tension_shuttle,
+        tension_subsatellite=saved.tension_subsatellite,
+        jacobi=saved.jacobi,
         num_steps=solution.stats["num_steps"],
         num_accepted_steps=solution.stats["num_accepted_steps"],
         num_rejected_steps=solution.stats["num_rejected_steps"],
         result=solution.result,
         num_modes=model.system.num_modes,
+        command=saved.command,
     )
 
 

@@ -101,11 +101,6 @@ class CombinationLaw(AbstractDeploymentLaw):
         )
         return jnp.stack([first, second])
 
-    @property
-    def asymptotic_length(self) -> Float[Array, ""]:
-        """$L_1 + L_2$ when deploying, 0 when retrieving (m)."""
-        return jnp.where(self.rate > 0, self.first_switch_length + self.second_switch_length, 0.0)
-
     def __call__(self, t: ArrayLike) -> LengthHistory:
         c = self.rate
         l1 = self.first_switch_length

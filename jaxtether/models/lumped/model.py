@@ -16,12 +16,12 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ... import _validation
 from ...deployment import AbstractDeploymentLaw
+from ...frames import LOCAL_VERTICAL, orbital_to_inertial, relative_wind, tether_basis
 from ...orbit import KeplerOrbit
 from ...system import TetherSystem
 from ..modal.lagrangian import _stable_inverse_distance_remainder
 from . import reel
 
-_LOCAL_VERTICAL = np.array([0.0, 1.0, 0.0])
 _ORBIT_NORMAL = np.array([1.0, 0.0, 0.0])
 
 
@@ -33,17 +33,17 @@ def relative_gravity(positions, radius, gravitational_parameter):
     $f(z) = (1+z)^{-3/2} - 1$ evaluated as `expm1(-1.5 log1p(z))`, free of the
     cancellation that a direct difference suffers for $|R| \\ll R_0$.
     """
-    radial = positions @ _LOCAL_VERTICAL / radius
+    radial = positions @ LOCAL_VERTICAL / radius
     squared = jnp.sum(positions**2, axis=-1) / radius**2
     remainder = jnp.expm1(-1.5 * jnp.log1p(2.0 * radial + squared))
     return -(gravitational_parameter / radius**3) * (
-        positions * (1.0 + remainder)[..., None] + radius * remainder[..., None] * _LOCAL_VERTICAL
+        positions * (1.0 + remainder)[..., None] + radius * remainder[..., None] * LOCAL_VERTICAL
     )
 
 
 def _potential(masses, positions, radius, gravitational_parameter):
     """Gravitational potential energy relative to S (J), as modal eq. (P9)."""
-    radial = positions @ _LOCAL_VERTICAL / radius
+    radial = positions @ LOCAL_VERTICAL / radius
     squared = jnp.sum(positions**2, axis=-1) / radius**2
     z = 2.0 * radial + squared
     per_mass = 0.5 * squared - _stable_inverse_distance_remainder(z)
@@ -174,8 +174,6 @@ class LumpedModel(eqx.Module):
         `relative_wind` and the atmosphere of the modal drag model, so both models see
         the same air. `inertial` are inertial velocities relative to S.
         """
-        from ..modal.drag import orbital_to_inertial, relative_wind
-
         drag = self.drag
         system = self.system
         orbit = self.orbit.state(t)
@@ -201,7 +199,7 @@ class LumpedModel(eqx.Module):
             centre_of_mass_only=drag.wind == "centre_of_mass",
         )
         rotation = orbital_to_inertial(orbit.true_anomaly + perigee, inclination)
-        absolute = (points + orbit.radius * _LOCAL_VERTICAL) @ rotation.T
+        absolute = (points + orbit.radius * LOCAL_VERTICAL) @ rotation.T
         densities = drag.atmosphere.density(absolute, t)
 
         chords = ends - starts
@@ -381,10 +379,8 @@ class LumpedModel(eqx.Module):
         direction = chord / distance
         roll = jnp.arcsin(jnp.clip(direction[0], -1.0, 1.0))
         pitch = jnp.arctan2(-direction[2], -direction[1])
-        out_normal = jnp.stack(
-            [jnp.cos(roll), jnp.sin(roll) * jnp.cos(pitch), jnp.sin(roll) * jnp.sin(pitch)]
-        )
-        in_normal = jnp.stack([jnp.zeros_like(pitch), jnp.sin(pitch), -jnp.cos(pitch)])
+        basis = tether_basis(pitch, roll)
+        out_normal, in_normal = basis[0], basis[2]
         nodes = jnp.arange(self.num_nodes)
         active = nodes <= num_released
         relative = positions - shuttle_position

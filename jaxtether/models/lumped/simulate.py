@@ -19,6 +19,7 @@ from ...orbit import KeplerOrbit
 from ...simulate import SimulationError, SimulationResult
 from ...state import TetherState
 from ...system import TetherSystem
+from ..strain import gravity_gradient_strain
 from . import reel
 from .model import LumpedModel
 
@@ -83,13 +84,7 @@ def equilibrium_state(model: LumpedModel, t=0.0) -> LumpedState:
     system = model.system
     nodes = jnp.arange(model.num_nodes)
     active = nodes <= num_released
-    rough_strain = (
-        3.0
-        * model.orbit.mean_motion**2
-        * history.length
-        * (system.subsatellite_mass + 0.5 * system.line_density * history.length)
-        / system.axial_stiffness
-    )
+    rough_strain = gravity_gradient_strain(system, model.orbit.mean_motion, history.length)
     from_shuttle = history.length - nodes.astype(float) * model.segment_length
     guess = jnp.where(active, -(1.0 + 2.0 * rough_strain) * from_shuttle, 0.0)
 

@@ -15,93 +15,72 @@ linear modes is right. About a reference with zero roll and zero out-of-plane mo
 in-plane and out-of-plane motions decouple, as the paper notes.
 """
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
+from ...deployment import AbstractDeploymentLaw
+from ...orbit import KeplerOrbit
+from ...system import TetherSystem
+from ..strain import gravity_gradient_strain
+from .base import AbstractModalModel
+from .forces import AbstractGeneralisedForce
 from .model import ModalModel
 
 
-class LinearisedModel(eqx.Module):
-    """`ModalModel`'s equations linearised about $(\\alpha_r, 0, \\epsilon_r(t), 0, ..)$.
+class LinearisedModel(AbstractModalModel):
+    """The modal equations linearised about $(\\alpha_r, 0, \\epsilon_r(t), 0, ..)$.
 
     **Fields:**
 
-    - `nonlinear`: the `ModalModel` being linearised.
+    - `system`, `orbit`, `law`, `forces`: as `ModalModel`; the equations linearised
+      are the nonlinear ones of `AbstractModalModel`, which also gives the outputs
+      (tensions, Jacobi integral, static strain) from the nonlinear expressions.
     - `reference_pitch`: $\\alpha_r$ (rad), deviation from the local vertical; 0 without
       drag, the drag equilibrium otherwise.
 
-    It offers the same interface as `ModalModel` (`vector_field`, `pack`, `unpack`,
-    outputs), so `solve` and `simulate` accept either.
+    Build one from a `ModalModel`: `LinearisedModel(modal_model, reference_pitch)`.
     """
 
-    nonlinear: ModalModel
+    system: TetherSystem
+    orbit: KeplerOrbit
+    law: AbstractDeploymentLaw
+    forces: tuple[AbstractGeneralisedForce, ...]
     reference_pitch: Float[Array, ""]
 
     def __init__(self, nonlinear: ModalModel, reference_pitch: ArrayLike = 0.0):
-        self.nonlinear = nonlinear
+        self.system = nonlinear.system
+        self.orbit = nonlinear.orbit
+        self.law = nonlinear.law
+        self.forces = nonlinear.forces
         self.reference_pitch = jnp.asarray(reference_pitch, dtype=float)
-
-    # The simulation layer reads these from either model.
-    @property
-    def system(self):
-        return self.nonlinear.system
-
-    @property
-    def orbit(self):
-        return self.nonlinear.orbit
-
-    @property
-    def law(self):
-        return self.nonlinear.law
-
-    def pack(self, q, qdot):
-        return self.nonlinear.pack(q, qdot)
-
-    def unpack(self, y):
-        return self.nonlinear.unpack(y)
 
     def reference_strain(self, t) -> Float[Array, ""]:
         """Quasi-static strain of the straight tether at the reference pitch (eq. P15)."""
-        model = self.nonlinear
-        n = model.system.num_coordinates
-        values, _ = model.prescribed(t)
-        system = model.system
-        estimate = (
-            3.0
-            * model.orbit.mean_motion**2
-            * values.length
-            * (system.subsatellite_mass + system.line_density * values.length / 3.0)
-            / system.axial_stiffness
+        n = self.system.num_coordinates
+        values, _ = self.prescribed(t)
+        estimate = gravity_gradient_strain(
+            self.system, self.orbit.mean_motion, values.length, along="mean"
         )
 
         def axial(strain):
             q = jnp.zeros(n).at[0].set(self.reference_pitch).at[2].set(strain)
-            return model.accelerations(t, q, jnp.zeros(n))[2]
+            return self.accelerations(t, q, jnp.zeros(n))[2]
 
         # The axial acceleration is affine in the strain up to O(strain^2): one Newton
         # step from the estimate lands within round-off of the root for |strain| < 1e-2.
+        # (One step, not `static_strain`'s eight: this runs in every vector-field call.)
         value, slope = jax.jvp(axial, (estimate,), (jnp.ones_like(estimate),))
         return estimate - value / slope
 
     def reference_state(self, t) -> Float[Array, " state"]:
-        n = self.nonlinear.system.num_coordinates
+        n = self.system.num_coordinates
         q = jnp.zeros(n).at[0].set(self.reference_pitch).at[2].set(self.reference_strain(t))
-        return self.nonlinear.pack(q, jnp.zeros(n))
+        return self.pack(q, jnp.zeros(n))
 
     def vector_field(self, t, y, args=None) -> Float[Array, " state"]:
         reference = self.reference_state(t)
         value, tangent = jax.jvp(
-            lambda state: self.nonlinear.vector_field(t, state), (reference,), (y - reference,)
+            lambda state: self.nonlinear_vector_field(t, state), (reference,), (y - reference,)
         )
         return value + tangent
-
-    def static_strain(self, t, pitch=0.0, roll=0.0):
-        return self.nonlinear.static_strain(t, pitch, roll)
-
-    def jacobi_integral(self, t, q, qdot):
-        return self.nonlinear.jacobi_integral(t, q, qdot)
-
-    def end_tensions(self, t, q):
-        return self.nonlinear.end_tensions(t, q)

@@ -1,44 +1,23 @@
-"""Equations of motion of the modal model, by automatic differentiation of eq. (P11).
+"""The nonlinear modal model (docs/physics.md, eq. P12)."""
 
-Lagrange's equations with prescribed $L(t)$ and orbit (docs/physics.md, eq. P12):
-$M(q, t)\\,\\ddot q = \\partial\\mathcal L/\\partial q + Q
-- (\\partial^2 \\mathcal L / \\partial \\dot q\\,\\partial q)\\,\\dot q
-- \\partial_t (\\partial \\mathcal L / \\partial \\dot q)$,
-with $M = \\partial^2\\mathcal L / \\partial \\dot q^2$.
-"""
-
-import equinox as eqx
-import jax
-import jax.numpy as jnp
-import numpy as np
-from jaxtyping import Array, ArrayLike, Float
+from jaxtyping import Array, Float
 
 from ...deployment import AbstractDeploymentLaw
 from ...orbit import KeplerOrbit
 from ...system import TetherSystem
-from .fast import fast_accelerations
-from .forces import AbstractGeneralisedForce, ForceContext
-from .lagrangian import Prescribed, kinematics, lagrangian, local_strain, split_coordinates
-from .quadrature import end_slopes
+from .base import AbstractModalModel, coordinate_scales
+from .forces import AbstractGeneralisedForce
 
-_STRAIN_NEWTON_STEPS = 8
+__all__ = ["ModalModel", "coordinate_scales"]
 
 
-def coordinate_scales(num_modes: int) -> np.ndarray:
-    """Scales that make the integrated state O(1): rad, rad, 1e-3, m, ..., m.
-
-    The integrator's error control sees $q / s$ and $\\dot q / (\\Omega s)$, so one
-    tolerance fits angles, a strain of order $10^{-3}$ and deflections in metres.
-    """
-    return np.concatenate([[1.0, 1.0, 1e-3], np.ones(2 * num_modes)])
-
-
-class ModalModel(eqx.Module):
+class ModalModel(AbstractModalModel):
     """The nonlinear modal model: system, orbit, deployment law and external forces.
 
     This is the fixed description (the "model"); the evolving state is a flat vector
     $y = [q / s, \\dot q / (\\Omega s)]$ with $q$ ordered as in eq. (P1):
-    pitch, roll (rad), strain, $A_1..A_N$, $B_1..B_N$ (m).
+    pitch, roll (rad), strain, $A_1..A_N$, $B_1..B_N$ (m). The equations and outputs
+    are those of `AbstractModalModel`; the integrated vector field is the nonlinear one.
 
     **Fields:** `system`, `orbit`, `law`, `forces` (a tuple of
     `AbstractGeneralisedForce`).
@@ -49,164 +28,6 @@ class ModalModel(eqx.Module):
     law: AbstractDeploymentLaw
     forces: tuple[AbstractGeneralisedForce, ...] = ()
 
-    # -- time-dependent data ------------------------------------------------------
-    def prescribed(self, t) -> tuple[Prescribed, Prescribed]:
-        """The prescribed quantities at `t` and their time derivatives."""
-        orbit = self.orbit.state(t)
-        length = self.law(t)
-        values = Prescribed(
-            length=length.length,
-            length_rate=length.rate,
-            radius=orbit.radius,
-            anomaly_rate=orbit.anomaly_rate,
-            gravitational_parameter=self.orbit.gravitational_parameter,
-        )
-        rates = Prescribed(
-            length=length.rate,
-            length_rate=length.acceleration,
-            radius=orbit.radius_rate,
-            anomaly_rate=orbit.anomaly_acceleration,
-            gravitational_parameter=jnp.zeros_like(self.orbit.gravitational_parameter),
-        )
-        return values, rates
-
-    def force_context(self, t) -> ForceContext:
-        return ForceContext(
-            system=self.system,
-            orbit=self.orbit.state(t),
-            length=self.law(t),
-            inclination=self.orbit.inclination,
-            argument_of_perigee=self.orbit.argument_of_perigee,
-        )
-
-    # -- state packing ------------------------------------------------------------
-    @property
-    def scales(self) -> np.ndarray:
-        return coordinate_scales(self.system.num_modes)
-
-    def pack(self, q, qdot) -> Float[Array, " state"]:
-        """State vector from coordinates (SI) and their rates (SI per second)."""
-        scales = self.scales
-        return jnp.concatenate([q / scales, qdot / (self.orbit.mean_motion * scales)])
-
-    def unpack(self, y) -> tuple[Float[Array, " coordinates"], Float[Array, " coordinates"]]:
-        """Coordinates and rates (SI) from a state vector."""
-        scales = self.scales
-        n = self.system.num_coordinates
-        return y[:n] * scales, y[n:] * (self.orbit.mean_motion * scales)
-
-    # -- mechanics ----------------------------------------------------------------
-    def lagrangian(self, t, q, qdot) -> Float[Array, ""]:
-        """$\\mathcal L(q, \\dot q, t)$ (J), eq. (P11)."""
-        values, _ = self.prescribed(t)
-        return lagrangian(self.system, q, qdot, values)
-
-    def generalised_force(self, t, q, qdot) -> Float[Array, " coordinates"]:
-        """Sum of the external generalised forces (zero without forces)."""
-        total = jnp.zeros_like(q)
-        if self.forces:
-            context = self.force_context(t)
-            for force in self.forces:
-                total = total + force(t, q, qdot, context)
-        return total
-
-    def accelerations(self, t, q, qdot) -> Float[Array, " coordinates"]:
-        """$\\ddot q$ from Lagrange's equations (P12), by the closed-form path (`fast.py`).
-
-        `reference_accelerations` evaluates the same equations by automatic
-        differentiation of the Lagrangian; `tests/test_fast_rhs.py` holds the two equal to
-        1e-12 relative (measured 2e-15), and the closed form is 2.6-6x cheaper
-        (`benchmarks/rhs_speed.py`).
-        """
-        return fast_accelerations(self, t, q, qdot)
-
-    def reference_accelerations(self, t, q, qdot) -> Float[Array, " coordinates"]:
-        """$\\ddot q$ from Lagrange's equations (P12) by automatic differentiation of (P11)."""
-        values, rates = self.prescribed(t)
-        system = self.system
-
-        def momentum(q_, qdot_, values_):
-            return jax.grad(lagrangian, argnums=2)(system, q_, qdot_, values_)
-
-        mass_matrix = jax.jacfwd(momentum, argnums=1)(q, qdot, values)
-        # d/dt of the momentum at fixed qddot: through q (velocity qdot) and through
-        # the explicit time dependence (tangents = the prescribed rates).
-        _, momentum_drift = jax.jvp(
-            lambda q_, v_: momentum(q_, qdot, v_), (q, values), (qdot, rates)
-        )
-        force = jax.grad(lagrangian, argnums=1)(system, q, qdot, values)
-        force = force + self.generalised_force(t, q, qdot)
-        return jnp.linalg.solve(mass_matrix, force - momentum_drift)
-
     def vector_field(self, t, y, args=None) -> Float[Array, " state"]:
-        """diffrax vector field $dy/dt$ for the scaled state."""
-        q, qdot = self.unpack(y)
-        qddot = self.accelerations(t, q, qdot)
-        scales = self.scales
-        return jnp.concatenate([qdot / scales, qddot / (self.orbit.mean_motion * scales)])
-
-    # -- outputs ------------------------------------------------------------------
-    def jacobi_integral(self, t, q, qdot) -> Float[Array, ""]:
-        """$h = \\dot q \\cdot \\partial\\mathcal L/\\partial\\dot q - \\mathcal L$ (J), eq. (P13).
-
-        Conserved for a circular orbit, fixed length and no external forces.
-        """
-        value, momentum = jax.value_and_grad(self.lagrangian, argnums=2)(t, q, qdot)
-        return qdot @ momentum - value
-
-    def end_tensions(self, t, q) -> tuple[Float[Array, ""], Float[Array, ""]]:
-        """Tension (N) at the Shuttle end and at the subsatellite end, eq. (P14)."""
-        system = self.system
-        length = self.law(t).length
-        _, _, strain, out_modes, in_modes = split_coordinates(q, system.num_modes)
-        at_shuttle, at_subsatellite = end_slopes(system.num_modes)
-
-        def tension(slopes):
-            slope_squared = ((slopes @ out_modes) ** 2 + (slopes @ in_modes) ** 2) / length**2
-            local = local_strain(strain, slope_squared)
-            if system.tension_only:
-                local = jnp.maximum(local, 0.0)
-            return system.axial_stiffness * local
-
-        return tension(at_shuttle), tension(at_subsatellite)
-
-    def static_strain(
-        self, t: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLike = 0.0
-    ) -> Float[Array, ""]:
-        """Strain at which the axial acceleration vanishes, all rates zero (eq. P15).
-
-        The quasi-static stretch of a straight tether at `pitch`, `roll` (rad),
-        including the reel's acceleration $\\ddot L$ at time `t`.
-        """
-        n = self.system.num_coordinates
-        values, _ = self.prescribed(t)
-        rough = (
-            3.0
-            * self.orbit.mean_motion**2
-            * values.length
-            * (self.system.subsatellite_mass + 0.5 * self.system.line_density * values.length)
-            / self.system.axial_stiffness
-        )
-
-        def residual(scaled_strain):
-            q = jnp.zeros(n).at[0].set(pitch).at[1].set(roll).at[2].set(scaled_strain * rough)
-            return self.accelerations(t, q, jnp.zeros(n))[2] / (self.orbit.mean_motion**2)
-
-        def newton(_, scaled_strain):
-            value, slope = jax.jvp(residual, (scaled_strain,), (jnp.ones_like(scaled_strain),))
-            return scaled_strain - value / slope
-
-        # Newton's method on the strain in units of the rough estimate (an O(1) number):
-        # the residual is Hooke's law plus small geometric terms, nearly affine, so the
-        # iteration converges quadratically from 1 and reaches round-off in 3-4 steps; 8
-        # fixed steps leave a margin. A fixed count (no convergence test) compiles one
-        # loop body and differentiates by unrolling, whose tangent converges with the
-        # iterate (Newton's map has zero derivative at the root); measured equal to the
-        # implicit-function derivative of a root finder to all printed digits.
-        scaled = jax.lax.fori_loop(0, _STRAIN_NEWTON_STEPS, newton, jnp.asarray(1.0))
-        return scaled * rough
-
-    def positions(self, t, q):
-        """Tether kinematics at `t` (for plotting shapes and drag models)."""
-        values, _ = self.prescribed(t)
-        return kinematics(self.system, q, jnp.zeros_like(q), values)
+        """diffrax vector field $dy/dt$ for the scaled state (eq. P12)."""
+        return self.nonlinear_vector_field(t, y)

@@ -1,4 +1,4 @@
-"""The closed-form right-hand side (`fast.py`) against the autodiff reference (eq. P12)."""
+"""The closed-form equations of motion (`equations.py`) against the autodiff reference (eq. P12)."""
 
 import equinox as eqx
 import jax
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import jaxtether as jt
-from jaxtether.models.modal.fast import fast_accelerations, fast_vector_field
+from jaxtether.models.modal.equations import closed_form_accelerations
 from jaxtether.models.modal.lagrangian import kinematics
 
 # Same equations by two routes (nested autodiff vs hand-written derivatives) that differ
@@ -38,7 +38,7 @@ def _random_state(num_modes, seed=0):
 
 
 _reference = eqx.filter_jit(lambda model, t, q, qdot: model.reference_accelerations(t, q, qdot))
-_fast = eqx.filter_jit(fast_accelerations)
+_fast = eqx.filter_jit(closed_form_accelerations)
 
 
 def _relative_error(model, fast, reference):
@@ -159,8 +159,8 @@ def test_jvp_matches_reference():
             return jax.jvp(of_rate, (rate,), (jnp.ones_like(rate),))[1]
 
         return {
-            "coordinates": (in_state(reference), in_state(fast_accelerations)),
-            "law rate": (in_rate(reference), in_rate(fast_accelerations)),
+            "coordinates": (in_state(reference), in_state(closed_form_accelerations)),
+            "law rate": (in_rate(reference), in_rate(closed_form_accelerations)),
         }
 
     for name, (expected, fast) in tangents(model, t, q, qdot).items():
@@ -184,7 +184,7 @@ def test_reverse_mode_gradient_matches_reference():
             return weights @ model.reference_accelerations(t, q_, qdot)
 
         def fast(q_):
-            return weights @ fast_accelerations(model, t, q_, qdot)
+            return weights @ closed_form_accelerations(model, t, q_, qdot)
 
         return jax.grad(reference)(q), jax.grad(fast)(q)
 
@@ -200,10 +200,14 @@ def test_vmap_and_vector_field():
     states = [_random_state(num_modes, seed) for seed in range(4)]
     times = jnp.asarray([0.0, 1000.0, 3000.0, 9000.0])
     ys = jnp.stack([model.pack(q, qdot) for q, qdot in states])
-    batched = eqx.filter_jit(jax.vmap(fast_vector_field, in_axes=(None, 0, 0)))(model, times, ys)
+
+    def vector_field(model, t, y):
+        return model.vector_field(t, y)  # the closed form (ModalModel.accelerations)
+
+    batched = eqx.filter_jit(jax.vmap(vector_field, in_axes=(None, 0, 0)))(model, times, ys)
     # Each sample against the unbatched fast vector field (the route itself is checked
     # against the reference in the tests above).
-    single = eqx.filter_jit(fast_vector_field)
+    single = eqx.filter_jit(vector_field)
     for t, y, row in zip(times, ys, batched):
         expected = single(model, t, y)
         error = float(jnp.linalg.norm(row - expected) / jnp.linalg.norm(expected))

@@ -1,4 +1,4 @@
-"""Closed-form right-hand side of the modal model's equations of motion (eq. P12).
+"""The modal model's equations of motion (eq. P12) in closed form.
 
 `ModalModel.accelerations` obtains (P12) by nested automatic differentiation of the
 Lagrangian (P11); it is the reference. This module evaluates the same equations with the
@@ -121,13 +121,13 @@ def _solve_spd3(matrix, rhs):
     return scale * x / det
 
 
-def fast_accelerations(
+def closed_form_accelerations(
     model, t: ArrayLike, q: Float[Array, " coordinates"], qdot: Float[Array, " coordinates"]
 ) -> Float[Array, " coordinates"]:
     """$\\ddot q$ from Lagrange's equations (eq. P12), with closed-form derivatives.
 
-    The same equations as `ModalModel.accelerations` (the automatic-differentiation
-    reference), for the same model and coordinates (eq. P1), including
+    The same equations as `AbstractModalModel.reference_accelerations` (the
+    automatic-differentiation reference), for the same model and coordinates (eq. P1), including
     `tension_only` systems and the external forces `model.generalised_force`.
     Differentiable (`jax.grad`, `jax.jvp`) and batchable (`jax.vmap`).
 
@@ -336,11 +336,3 @@ def fast_accelerations(
     rigid = _solve_spd3(mass_rigid - reduced[1:, 1:], force_rigid - reduced[1:, 0])
     modal = solved[:, :, 0] - solved[:, :, 1:] @ rigid  # (mode, plane)
     return jnp.concatenate([rigid, modal.T.reshape(-1)])
-
-
-def fast_vector_field(model, t, y, args=None) -> Float[Array, " state"]:
-    """`ModalModel.vector_field` with `fast_accelerations` in place of the reference."""
-    q, qdot = model.unpack(y)
-    qddot = fast_accelerations(model, t, q, qdot)
-    scales = model.scales
-    return jnp.concatenate([qdot / scales, qddot / (model.orbit.mean_motion * scales)])
