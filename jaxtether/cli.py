@@ -102,6 +102,8 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         "num_rejected_steps": int(result.num_rejected_steps),
         "wall_time_s": wall,
     }
+    if result.command is not None:
+        summary["closed_loop"] = _closed_loop_summary(result)
     if "json" in formats:
         written.append(io.write_summary(summary, stem.with_suffix(".json")))
     side = ""
@@ -128,7 +130,37 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         + "."
     )
     print(sentence)
+    if result.command is not None:
+        loop = summary["closed_loop"]
+        print(
+            f"Closed loop: peak |pitch| {loop['max_abs_pitch_deg']:.2f} deg, peak |roll| "
+            f"{loop['max_abs_roll_deg']:.2f} deg; final pitch {loop['final_pitch_deg']:+.2f} "
+            f"deg, roll {loop['final_roll_deg']:+.2f} deg, length "
+            f"{loop['final_length_m'] / 1e3:.3f} km, rate {loop['final_length_rate_m_per_s']:+.3f} "
+            f"m/s; least tension {loop['min_tension_shuttle_N']:.3f} N (reel), "
+            f"{loop['min_tension_subsatellite_N']:.3f} N (subsatellite)."
+        )
     return summary
+
+
+def _closed_loop_summary(result) -> dict:
+    """Peak and final libration, final length and rate, least tensions of a closed loop."""
+    import numpy as np
+
+    pitch, roll = np.asarray(result.pitch_deg), np.asarray(result.roll_deg)
+    command = np.asarray(result.command)
+    return {
+        "max_abs_pitch_deg": float(np.max(np.abs(pitch))),
+        "max_abs_roll_deg": float(np.max(np.abs(roll))),
+        "final_pitch_deg": float(pitch[-1]),
+        "final_roll_deg": float(roll[-1]),
+        "final_length_m": float(result.length[-1]),
+        "final_length_rate_m_per_s": float(result.length_rate[-1]),
+        "min_tension_shuttle_N": float(np.min(result.tension_shuttle)),
+        "min_tension_subsatellite_N": float(np.min(result.tension_subsatellite)),
+        "command": result.command_name,
+        "command_range": [float(np.min(command)), float(np.max(command))],
+    }
 
 
 def _reproduce(arguments) -> int:

@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .control import AbstractFeedbackLaw, ClosedLoopModel, Reel, ReelLimits
 from .deployment import AbstractDeploymentLaw
 from .models.base import AbstractModel
 from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
@@ -45,8 +46,10 @@ class SimulationResult(eqx.Module):
       conserved at fixed length in a circular orbit.
     - `num_steps`, `num_accepted_steps`, `num_rejected_steps`: solver statistics.
     - `result`: the diffrax result code; `succeeded` tells whether it is a success.
-    - `command`: what a feedback law commanded (m/s^2 for rate control, N for tension
-      control; `jaxtether.control`), `None` under a prescribed law.
+    - `command`: what a feedback law commanded (`jaxtether.control`), named with its
+      unit by `command_name` (`"reel_acceleration_m_per_s2"` under rate control,
+      `"reel_tension_N"` under tension control), and `length_rate` $\\dot L$ (m/s);
+      all `None` under a prescribed law.
     """
 
     time: Float[Array, " times"]
@@ -63,6 +66,8 @@ class SimulationResult(eqx.Module):
     result: diffrax.RESULTS
     num_modes: int = eqx.field(static=True)
     command: Float[Array, " times"] | None = None
+    length_rate: Float[Array, " times"] | None = None
+    command_name: str | None = eqx.field(static=True, default=None)
 
     @property
     def pitch(self) -> Float[Array, " times"]:
@@ -332,13 +337,15 @@ def _result(model: AbstractModel, solution) -> SimulationResult:
         result=solution.result,
         num_modes=model.system.num_modes,
         command=saved.command,
+        length_rate=saved.length_rate,
+        command_name=getattr(model, "command_name", None),
     )
 
 
 def simulate(
     system: TetherSystem,
     orbit: KeplerOrbit,
-    law: AbstractDeploymentLaw,
+    law: AbstractDeploymentLaw | AbstractFeedbackLaw,
     initial_state: TetherState | None = None,
     *,
     duration: float | None = None,
@@ -352,6 +359,8 @@ def simulate(
     equations: str = "nonlinear",
     reference_pitch: float = 0.0,
     progress: bool = False,
+    reel: Reel | None = None,
+    limits: ReelLimits | None = None,
 ) -> SimulationResult:
     """Simulate the modal model and check the outcome.
 
@@ -369,6 +378,10 @@ def simulate(
     - `equations`: `"nonlinear"` (default) or `"linearised"`, the paper's comparison
       mode (`LinearisedModel`), linearised about `reference_pitch` (rad).
     - `progress`: show a progress bar (tqdm) while integrating.
+    - `reel`, `limits`: for a feedback `law` (`jaxtether.control`): the `Reel` (tension
+      control) and the `ReelLimits`; defaults `Reel()` and `ReelLimits()`. A feedback law
+      makes the length a state (`ClosedLoopModel`); a prescribed law leaves the state
+      vector, and every number, as it was.
 
     **Returns:** a `SimulationResult`.
 
@@ -409,9 +422,26 @@ def simulate(
             raise ValueError(
                 f"initial_state.{name} = {np.asarray(value)} is not finite; give finite numbers."
             )
-    _check_law_over(law, system, duration)
-    model = ModalModel(system, orbit, law, tuple(forces))
-    if equations == "linearised":
+    if isinstance(law, AbstractFeedbackLaw):
+        if equations != "nonlinear":
+            raise ValueError(
+                f"equations = {equations!r} with a feedback law; closed-loop runs use the "
+                "nonlinear equations: leave equations = 'nonlinear'."
+            )
+        model = ClosedLoopModel(
+            system,
+            orbit,
+            law,
+            tuple(forces),
+            Reel() if reel is None else reel,
+            ReelLimits() if limits is None else limits,
+        )
+    else:
+        _check_law_over(law, system, duration)
+        model = ModalModel(system, orbit, law, tuple(forces))
+    if isinstance(law, AbstractFeedbackLaw):
+        pass
+    elif equations == "linearised":
         model = LinearisedModel(model, reference_pitch)
     elif equations != "nonlinear":
         raise ValueError(f"equations = {equations!r}; choose 'nonlinear' or 'linearised'.")

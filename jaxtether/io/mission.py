@@ -45,6 +45,10 @@ class Key:
     doc: str = ""
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _positive(value) -> bool:
     return value > 0
 
@@ -56,7 +60,9 @@ def _nonnegative(value) -> bool:
 NUMBER = (int, float)
 # Defaults of [system] are the paper's Shuttle/subsatellite preset.
 _PRESET = TetherSystem.shuttle_subsatellite()
-LAW_TYPES = ("uniform", "exponential", "combination", "fixed", "chebyshev_rate")
+PRESCRIBED_LAW_TYPES = ("uniform", "exponential", "combination", "fixed", "chebyshev_rate")
+FEEDBACK_LAW_TYPES = ("tracking", "rupp_tension")
+LAW_TYPES = PRESCRIBED_LAW_TYPES + FEEDBACK_LAW_TYPES
 ATMOSPHERES = ("none", "exponential", "exponential_fit", "table")
 
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -128,14 +134,69 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "deadline_s": Key(
             NUMBER, check=_positive, allowed="> 0", doc="chebyshev_rate: L = final at this time"
         ),
-        "coefficients": Key(
-            list, allowed="a list of 1..32 finite numbers (Chebyshev a_1..a_K)"
-        ),
+        "coefficients": Key(list, allowed="a list of 1..32 finite numbers (Chebyshev a_1..a_K)"),
         "end_order": Key(
             int,
             check=lambda p: p in (0, 2, 3, 4),
             allowed="0 (abrupt stop), 2, 3 or 4 (smooth stop)",
         ),
+        # Feedback laws (jaxtether.control; docs/missions.md "Closed-loop missions").
+        "reference": Key(
+            str,
+            check=lambda s: s in PRESCRIBED_LAW_TYPES,
+            allowed=" | ".join(PRESCRIBED_LAW_TYPES),
+            doc="tracking: the reference law, with its keys in [law]",
+        ),
+        **{
+            name: Key(NUMBER, check=math.isfinite, allowed="a finite number")
+            for name in (
+                "length_gain",
+                "rate_gain",
+                "pitch_gain",
+                "pitch_rate_gain",
+                "roll_gain",
+                "reference_pitch_deg",
+                "initial_rate_m_per_s",
+            )
+        },
+        "target_length_km": Key(
+            list,
+            check=lambda v: len(v) > 0 and all(_is_number(x) and x > 0 for x in v),
+            allowed="a list of lengths > 0 km, one per phase",
+        ),
+        "gains": Key(
+            list,
+            check=lambda v: (
+                len(v) > 0
+                and all(
+                    isinstance(row, list)
+                    and len(row) == 3
+                    and all(_is_number(x) and math.isfinite(x) for x in row)
+                    for row in v
+                )
+            ),
+            allowed="a list of [k_length, k_rate, k_equilibrium], one per phase",
+        ),
+        "phase_end_orbits": Key(
+            list,
+            check=lambda v: (
+                all(_is_number(x) and x > 0 for x in v) and all(a < b for a, b in zip(v, v[1:]))
+            ),
+            allowed="increasing times > 0 in orbits, one fewer than the phases",
+        ),
+    },
+    "reel": {
+        "effective_mass_kg": Key(NUMBER, default=10.0, check=_positive, allowed="> 0"),
+        "viscous_friction_N_s_per_m": Key(NUMBER, default=0.0, check=_nonnegative, allowed=">= 0"),
+        "coulomb_friction_N": Key(NUMBER, default=0.0, check=_nonnegative, allowed=">= 0"),
+        "coulomb_speed_m_per_s": Key(NUMBER, default=0.01, check=_positive, allowed="> 0"),
+        "max_speed_m_per_s": Key(NUMBER, check=_positive, allowed="> 0 (default: no limit)"),
+        "max_acceleration_m_per_s2": Key(
+            NUMBER, check=_positive, allowed="> 0 (default: no limit)"
+        ),
+        "min_tension_N": Key(NUMBER, default=0.0, check=math.isfinite, allowed="finite"),
+        "speed_time_constant_s": Key(NUMBER, default=10.0, check=_positive, allowed="> 0"),
+        "floor_mass_kg": Key(NUMBER, check=_positive, allowed="> 0 (default: floor off)"),
     },
     "atmosphere": {
         "model": Key(
@@ -297,6 +358,12 @@ def validate(raw: dict) -> dict:
                 values[name] = key.default
         normalised[section] = values
     _check_consistency(normalised)
+    if "reel" in raw and normalised["law"]["type"] not in FEEDBACK_LAW_TYPES:
+        raise MissionError(
+            "reel: the [reel] section is read by feedback laws only (law.type = "
+            + " | ".join(FEEDBACK_LAW_TYPES)
+            + "); remove it or choose a feedback law"
+        )
     return normalised
 
 
@@ -311,19 +378,51 @@ def _check_consistency(mission: dict) -> None:
     rate = "orbits_to_final" if "orbits_to_final" in mission["law"] else "rate_per_s"
     if "orbits_to_final" in mission["law"] and "rate_per_s" in mission["law"]:
         raise MissionError("law.orbits_to_final: give rate_per_s or orbits_to_final, not both")
-    needs = {
+    prescribed_needs = {
         "uniform": (rate, "final_length_km"),
         "exponential": (rate, "final_length_km"),
         "combination": ("rate_per_s", "first_switch_length_km", "second_switch_length_km"),
         "fixed": (),
         "chebyshev_rate": ("final_length_km", "deadline_s", "coefficients", "end_order"),
-    }[law["type"]]
+    }
+    optional = ()
+    if law["type"] == "tracking":
+        if "reference" not in law:
+            raise MissionError(
+                "law.reference: missing; a tracking law needs its reference law type ("
+                + " | ".join(PRESCRIBED_LAW_TYPES)
+                + ") and that law's keys in [law]"
+            )
+        needs = ("reference", *prescribed_needs[law["reference"]])
+        optional = (
+            "length_gain",
+            "rate_gain",
+            "pitch_gain",
+            "pitch_rate_gain",
+            "roll_gain",
+            "reference_pitch_deg",
+        )
+    elif law["type"] == "rupp_tension":
+        needs = ("target_length_km", "gains")
+        optional = ("phase_end_orbits", "initial_rate_m_per_s")
+        phases = len(law.get("gains", []))
+        if "gains" in law and len(law.get("target_length_km", [])) != phases:
+            raise MissionError(
+                f"law.target_length_km: give one length per phase ({phases}, as law.gains)"
+            )
+        if "gains" in law and len(law.get("phase_end_orbits", [])) != phases - 1:
+            raise MissionError(
+                f"law.phase_end_orbits: give {phases - 1} times (one fewer than the phases "
+                "in law.gains)"
+            )
+    else:
+        needs = prescribed_needs[law["type"]]
     for name in needs:
         if name not in law:
             raise MissionError(f"law.{name}: missing; a {law['type']} law needs {', '.join(needs)}")
-    extra = sorted(set(law) - {"type", "initial_length_km", *needs})
+    extra = sorted(set(law) - {"type", "initial_length_km", *needs, *optional})
     if extra:
-        uses = ", ".join(("initial_length_km", *needs))
+        uses = ", ".join(("initial_length_km", *needs, *optional))
         raise MissionError(f"law.{extra[0]}: not used by a {law['type']} law (it uses {uses})")
     coefficients = law.get("coefficients", [])
     if "coefficients" in law and not (
@@ -373,6 +472,8 @@ class Mission:
     law: object
     initial_state: TetherState
     forces: tuple = ()
+    reel: object = None
+    limits: object = None
 
     @property
     def simulation(self) -> dict:
@@ -393,6 +494,8 @@ class Mission:
             equations=simulation["equations"],
             forces=self.forces,
         )
+        if self.reel is not None:
+            options.update(reel=self.reel, limits=self.limits)
         if "orbits" in simulation:
             options["orbits"] = float(simulation["orbits"])
         else:
@@ -433,36 +536,11 @@ def _build(table: dict) -> Mission:
         raise MissionError(f"system/orbit: {error}") from error
     law_table = table["law"]
     kind = law_table["type"]
-    initial = law_table["initial_length_km"] * 1e3
     try:
-        if kind == "fixed":
-            law = FixedLength(initial)
-        elif kind == "chebyshev_rate":
-            law = ChebyshevRateLaw(
-                initial,
-                law_table["final_length_km"] * 1e3,
-                law_table["deadline_s"],
-                np.asarray(law_table["coefficients"], dtype=float),
-                law_table["end_order"],
-            )
-        elif kind == "combination":
-            law = CombinationLaw(
-                initial,
-                law_table["rate_per_s"],
-                law_table["first_switch_length_km"] * 1e3,
-                law_table["second_switch_length_km"] * 1e3,
-            )
-        else:
-            family = UniformLaw if kind == "uniform" else ExponentialLaw
-            final = law_table["final_length_km"] * 1e3
-            if "orbits_to_final" in law_table:
-                law = family.from_orbits(
-                    initial, final, law_table["orbits_to_final"], orbit.mean_motion
-                )
-            else:
-                law = family(initial, law_table["rate_per_s"], final)
+        law = _law(kind, law_table, orbit, system)
     except ValueError as error:
         raise MissionError(f"law: {error}") from error
+    reel, limits = _reel(table) if kind in FEEDBACK_LAW_TYPES else (None, None)
     state_table = table["initial_state"]
     modes = system.num_modes
     strain = state_table["strain"]
@@ -476,6 +554,7 @@ def _build(table: dict) -> Mission:
             )
         from ..reference import reference_state
 
+        initial = float(law.initial_length)
         pitch = pitch + float(reference_state(system, orbit, forces[0], initial).pitch)
     initial_state = TetherState(
         modes,
@@ -487,7 +566,85 @@ def _build(table: dict) -> Mission:
         in_plane=state_table["in_plane_m"] or None,
         out_of_plane=state_table["out_of_plane_m"] or None,
     )
-    return Mission(table, system, orbit, law, initial_state, forces)
+    return Mission(table, system, orbit, law, initial_state, forces, reel, limits)
+
+
+def _prescribed_law(kind: str, law_table: dict, orbit: KeplerOrbit):
+    """The prescribed law of type `kind` from the [law] keys (SI inside)."""
+    initial = law_table["initial_length_km"] * 1e3
+    if kind == "fixed":
+        return FixedLength(initial)
+    if kind == "chebyshev_rate":
+        return ChebyshevRateLaw(
+            initial,
+            law_table["final_length_km"] * 1e3,
+            law_table["deadline_s"],
+            np.asarray(law_table["coefficients"], dtype=float),
+            law_table["end_order"],
+        )
+    if kind == "combination":
+        return CombinationLaw(
+            initial,
+            law_table["rate_per_s"],
+            law_table["first_switch_length_km"] * 1e3,
+            law_table["second_switch_length_km"] * 1e3,
+        )
+    family = UniformLaw if kind == "uniform" else ExponentialLaw
+    final = law_table["final_length_km"] * 1e3
+    if "orbits_to_final" in law_table:
+        return family.from_orbits(initial, final, law_table["orbits_to_final"], orbit.mean_motion)
+    return family(initial, law_table["rate_per_s"], final)
+
+
+def _law(kind: str, law_table: dict, orbit: KeplerOrbit, system: TetherSystem):
+    """The [law]: a prescribed law, or a feedback law of `jaxtether.control`."""
+    from ..control import RuppTensionLaw, TrackingLaw
+
+    if kind == "tracking":
+        reference = _prescribed_law(law_table["reference"], law_table, orbit)
+        gains = {
+            name: law_table[name]
+            for name in ("length_gain", "rate_gain", "pitch_gain", "pitch_rate_gain", "roll_gain")
+            if name in law_table
+        }
+        return TrackingLaw(
+            reference,
+            orbit.mean_motion,
+            reference_pitch=np.deg2rad(law_table.get("reference_pitch_deg", 0.0)),
+            **gains,
+        )
+    if kind == "rupp_tension":
+        return RuppTensionLaw(
+            system.subsatellite_mass,
+            orbit.mean_motion,
+            law_table["gains"],
+            np.asarray(law_table["target_length_km"], dtype=float) * 1e3,
+            law_table["initial_length_km"] * 1e3,
+            law_table.get("initial_rate_m_per_s", 0.0),
+            np.asarray(law_table.get("phase_end_orbits", []), dtype=float) * float(orbit.period),
+        )
+    return _prescribed_law(kind, law_table, orbit)
+
+
+def _reel(table: dict):
+    """The `Reel` and `ReelLimits` of the [reel] section (feedback laws only)."""
+    from ..control import Reel, ReelLimits
+
+    reel_table = table["reel"]
+    reel = Reel(
+        reel_table["effective_mass_kg"],
+        reel_table["viscous_friction_N_s_per_m"],
+        reel_table["coulomb_friction_N"],
+        reel_table["coulomb_speed_m_per_s"],
+    )
+    limits = ReelLimits(
+        max_speed=reel_table.get("max_speed_m_per_s", np.inf),
+        max_acceleration=reel_table.get("max_acceleration_m_per_s2", np.inf),
+        min_tension=reel_table["min_tension_N"],
+        speed_time_constant=reel_table["speed_time_constant_s"],
+        floor_mass=reel_table.get("floor_mass_kg", np.inf),
+    )
+    return reel, limits
 
 
 def _forces(atmosphere_table: dict) -> tuple:

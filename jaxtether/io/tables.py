@@ -26,6 +26,9 @@ def _columns(result: SimulationResult) -> dict[str, np.ndarray]:
         columns[f"A{n + 1}_m"] = result.out_of_plane[:, n]
     columns["tension_a_N"] = result.tension_shuttle
     columns["tension_b_N"] = result.tension_subsatellite
+    if result.command is not None:  # closed loop (jaxtether.control)
+        columns["length_rate_m_per_s"] = result.length_rate
+        columns[result.command_name] = result.command
     return {name: np.asarray(values) for name, values in columns.items()}
 
 
@@ -33,6 +36,8 @@ def write_csv(result: SimulationResult, path) -> pathlib.Path:
     """Write one row per saved time with the columns
     `t_s,orbits,length_m,pitch_deg,roll_deg,strain,B1_m..B3_m,A1_m..A3_m,tension_a_N,
     tension_b_N` (fewer mode columns when N < 3). Units are in the names: s, m, deg, N.
+    A closed-loop run adds `length_rate_m_per_s` and the commanded quantity,
+    `reel_acceleration_m_per_s2` (rate control) or `reel_tension_N` (tension control).
     """
     path = pathlib.Path(path)
     columns = _columns(result)

@@ -6,8 +6,8 @@ flat vector $y$ that the model packs and unpacks. `simulate.solve` integrates an
 
 - `ModalModel` (nonlinear) and `LinearisedModel` (the paper's comparison mode), both
   `AbstractModalModel`s, whose state is the scaled modal coordinates and rates;
-- `ClosedLoopModel`, a modal model whose length is a state driven by a feedback law
-  (`jaxtether.control`).
+- `control.ClosedLoopModel`, the modal model whose length is a state driven by a
+  feedback law (`jaxtether.control`).
 
 The bead model (`models/lumped/`) does not implement it: its state is a pytree of bead
 positions with a number of released beads that changes at events, integrated by its own
@@ -30,7 +30,7 @@ class ModelOutputs(eqx.Module):
     **Fields:** `coordinates`, `velocities` ($q$, $\\dot q$, docs/physics.md eq. P1);
     `length` $L$ (m); `tension_shuttle`, `tension_subsatellite` (N); `jacobi` (J);
     `command`: the quantity a feedback law commands (m/s^2 for rate control, N for
-    tension control), or `None` for a prescribed law.
+    tension control), and `length_rate` $\\dot L$ (m/s), or `None` for a prescribed law.
     """
 
     coordinates: Float[Array, " coordinates"]
@@ -40,6 +40,7 @@ class ModelOutputs(eqx.Module):
     tension_subsatellite: Float[Array, ""]
     jacobi: Float[Array, ""]
     command: Float[Array, ""] | None = None
+    length_rate: Float[Array, ""] | None = None
 
 
 class AbstractModel(eqx.Module):

@@ -46,4 +46,3 @@ from .parametrisation import ChebyshevParametrisation as ChebyshevParametrisatio
 from .parametrisation import CombinationParametrisation as CombinationParametrisation
 from .parametrisation import FixedEndCombination as FixedEndCombination
 from .parametrisation import combination_time_to_fraction as combination_time_to_fraction
-

@@ -1,0 +1,285 @@
+"""Closed-loop reeling (`jaxtether.control`, docs/physics.md eqs. R1-R9)."""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxtether as jt
+from jaxtether.control import (
+    ClosedLoopModel,
+    Reel,
+    ReelLimits,
+    RuppTensionLaw,
+    TrackingLaw,
+)
+
+ORBIT = jt.KeplerOrbit.circular(220e3)
+OMEGA = float(ORBIT.mean_motion)
+
+
+def _system(**overrides):
+    values = dict(num_modes=0)
+    values.update(overrides)
+    return jt.TetherSystem.shuttle_subsatellite(**values)
+
+
+# -- the reel and its limits (no integration) -----------------------------------------
+
+
+def test_reel_equation_and_limits_pointwise():
+    # Eq. (R2) and (R3)-(R4) evaluated directly: exact arithmetic up to ROUNDOFF.
+    reel = Reel(effective_mass=4.0, viscous_friction=2.0, coulomb_friction=1.0, coulomb_speed=0.5)
+    expected = (10.0 - 3.0 - 2.0 * 0.25 - 1.0 * np.tanh(0.25 / 0.5)) / 4.0
+    assert np.isclose(float(reel.acceleration(10.0, 3.0, 0.25)), expected, rtol=1e-14)
+    limits = ReelLimits(max_speed=2.0, max_acceleration=0.1, min_tension=1.0, floor_mass=50.0)
+    # Far below the top speed the acceleration limit binds.
+    assert float(limits.acceleration(5.0, 0.0, 5.0)) == pytest.approx(0.1, rel=1e-14)
+    assert float(limits.acceleration(-5.0, 0.0, 5.0)) == pytest.approx(-0.1, rel=1e-14)
+    # At the top speed the reel cannot speed up further (bound (v_max - v) / tau = 0).
+    assert float(limits.acceleration(0.05, 2.0, 5.0)) == 0.0
+    # Below the tension floor the reel pulls in by (T_min - T_A) / m_f.
+    assert float(limits.acceleration(0.0, 0.0, 0.5)) == pytest.approx(-0.5 / 50.0, rel=1e-14)
+    assert float(limits.tension(0.2)) == 1.0
+    # No limits by default: the command passes unchanged, and so does its derivative
+    # (no inf * 0 in the gradient of the switched-off bounds).
+    free = ReelLimits()
+    assert float(free.acceleration(0.7, 3.0, -2.0)) == 0.7
+    gradient = jax.grad(lambda limits_: limits_.acceleration(0.7, 3.0, 1.0))(free)
+    assert all(np.isfinite(leaf) for leaf in jax.tree.leaves(gradient))
+
+
+def test_bad_reel_and_law_inputs_are_named():
+    with pytest.raises(ValueError, match="Reel.effective_mass"):
+        Reel(effective_mass=0.0)
+    with pytest.raises(ValueError, match="ReelLimits.max_speed"):
+        ReelLimits(max_speed=-1.0)
+    with pytest.raises(ValueError, match="phase_end_times"):
+        RuppTensionLaw(150.0, OMEGA, [[4.0, 2.0, 3.0]] * 2, [5e3, 5e3], 10e3)
+    with pytest.raises(ValueError, match="feedback law"):
+        jt.simulate(
+            _system(),
+            ORBIT,
+            TrackingLaw(jt.FixedLength(5e3), OMEGA),
+            orbits=0.01,
+            equations="linearised",
+        )
+
+
+# -- closed loop against open loop, and prescribed laws untouched ---------------------
+
+
+def test_prescribed_law_keeps_its_state_and_tracking_reproduces_it():
+    # A prescribed law integrates the modal state only (3 + 2N numbers, as before this
+    # module existed, so its results are unchanged bit for bit: tests/test_reproduction.py
+    # and the shipped CSVs). A tracking law that starts on its reference with no
+    # libration feedback follows the reference exactly (eq. R7 with zero errors), so the
+    # closed loop must reproduce the open loop to the integration tolerance; 1e-7
+    # relative on the length and 1e-6 rad on the angles leave a margin over rtol 1e-10.
+    system = _system(num_modes=1)
+    law = jt.ExponentialLaw(20e3, -2e-4, 10e3)
+    state = jt.TetherState(1, pitch=0.05, roll=0.02)
+    open_model = jt.ModalModel(system, ORBIT, law)
+    assert open_model.initial_state(jnp.zeros(5), jnp.zeros(5)).shape == (10,)
+    options = dict(orbits=0.3, num_saves=31, rtol=1e-10, atol=1e-10)
+    open_loop = jt.simulate(system, ORBIT, law, state, **options)
+    assert open_loop.command is None and open_loop.length_rate is None
+    closed = jt.simulate(system, ORBIT, TrackingLaw(law, OMEGA, 1.0, 10.0), state, **options)
+    assert closed.command_name == "reel_acceleration_m_per_s2"
+    np.testing.assert_allclose(closed.length, open_loop.length, rtol=1e-7)
+    np.testing.assert_allclose(closed.pitch, open_loop.pitch, atol=1e-6)
+    np.testing.assert_allclose(closed.roll, open_loop.roll, atol=1e-6)
+    reference = jax.vmap(law)(closed.time)
+    np.testing.assert_allclose(closed.length_rate, reference.rate, rtol=1e-6, atol=1e-6)
+
+
+# -- tension control against an independent integration of the rigid reel ------------
+
+
+def test_tension_control_matches_the_rigid_reel_equation():
+    # A heavy Shuttle, a nearly massless stiff tether and no modes: the modal model
+    # reduces to a rigid dumbbell whose length obeys the reel equation (R2) with the
+    # subsatellite's radial equation m_b (L'' - L[(W + a')^2 + W^2 (3 cos^2 a - 1)]) = -T,
+    # and whose pitch obeys (R8). SciPy integrates that 4-state system independently.
+    # Left out there: the tether's stretch T/EA (~1e-4 relative), its mass (1e-4 of
+    # m_b) and the Shuttle's motion (m_b/m_a ~ 1e-5), hence 2e-3 relative on the length
+    # and 1e-3 rad on the pitch.
+    from scipy.integrate import solve_ivp
+
+    mass = 150.0
+    system = jt.TetherSystem(
+        shuttle_mass=1e7,
+        subsatellite_mass=mass,
+        line_density=1e-5,
+        axial_stiffness=1e5,
+        num_modes=0,
+    )
+    reel = Reel(effective_mass=20.0, viscous_friction=5.0)
+    gains = (6.0, 3.0, 3.0)
+    target, start = 6e3, 10e3
+    law = RuppTensionLaw(mass, OMEGA, [gains], [target], start)
+    duration = 0.25 * float(ORBIT.period)
+    result = jt.simulate(
+        system, ORBIT, law, duration=duration, num_saves=26, reel=reel, rtol=1e-10, atol=1e-10
+    )
+    assert result.command_name == "reel_tension_N"
+
+    def rigid(t, y):
+        length, rate, pitch, pitch_rate = y
+        tension_command = (
+            mass
+            * OMEGA**2
+            * (gains[0] * (length - target) + gains[1] * rate / OMEGA + gains[2] * target)
+        )
+        spin = OMEGA + pitch_rate
+        radial = length * (spin**2 + OMEGA**2 * (3.0 * np.cos(pitch) ** 2 - 1.0))
+        acceleration = (mass * radial - tension_command - 5.0 * rate) / (mass + 20.0)
+        pitch_acceleration = -2.0 * rate / length * spin - 3.0 * OMEGA**2 * np.sin(pitch) * np.cos(
+            pitch
+        )
+        return [rate, acceleration, pitch_rate, pitch_acceleration]
+
+    times = np.asarray(result.time)
+    reference = solve_ivp(
+        rigid, (0.0, duration), [start, 0.0, 0.0, 0.0], t_eval=times, rtol=1e-11, atol=1e-9
+    ).y
+    np.testing.assert_allclose(result.length, reference[0], rtol=2e-3)
+    np.testing.assert_allclose(result.pitch, reference[2], atol=1e-3)
+    # The law did something: the length moved by more than 10 % towards the target.
+    assert float(result.length[-1]) < 0.9 * start
+
+
+# -- slack and saturations ------------------------------------------------------------
+
+
+def test_slack_tether_is_a_state_not_a_crash():
+    # Paying out with L'' = c^2 L = 0.05 m/s^2, six times the gravity gradient's 3 W^2 L
+    # that pulls the subsatellite out: it cannot follow, the tether goes slack (tension
+    # exactly zero with tension_only) and the run goes on through the snap when the reel
+    # stops at 3 km.
+    system = _system(num_modes=1, tension_only=True)
+    reference = jt.ExponentialLaw(2e3, 5e-3, 3e3)
+    law = TrackingLaw(reference, OMEGA, 1.0, 20.0)
+    result = jt.simulate(system, ORBIT, law, duration=150.0, num_saves=31)
+    assert np.all(np.isfinite(np.asarray(result.coordinates)))
+    assert float(np.min(result.tension_shuttle)) == 0.0
+    assert float(result.length[-1]) == pytest.approx(3e3, rel=1e-6)
+
+
+def test_saturations_are_respected():
+    # A Rupp law far from its target asks for ~3 m/s^2 of reel acceleration; the limits
+    # hold it at a_max and the speed relaxes onto v_max without passing it. Finite
+    # differences of the saved rate measure the acceleration; 1e-4 relative covers the
+    # dense-output interpolation error (rtol 1e-8 on a 3 m/s rate over 1 s saves).
+    system = _system(num_modes=1)
+    law = RuppTensionLaw(150.0, OMEGA, [[20.0, 1.0, 3.0]], [1e3], 10e3)
+    limits = ReelLimits(max_speed=3.0, max_acceleration=0.02, speed_time_constant=5.0)
+    result = jt.simulate(system, ORBIT, law, duration=600.0, num_saves=601, limits=limits)
+    rate = np.asarray(result.length_rate)
+    assert np.max(np.abs(rate)) <= 3.0 * (1 + 1e-6)
+    assert np.max(np.abs(rate)) > 2.9  # it did reach the limit
+    acceleration = np.diff(rate) / np.diff(np.asarray(result.time))
+    assert np.max(np.abs(acceleration)) <= 0.02 * (1 + 1e-4)
+
+
+# -- gradients of closed-loop objectives ---------------------------------------------
+
+
+def test_closed_loop_gradient_against_central_differences():
+    # d(objective)/d(gains) by forward-mode differentiation through solve, against
+    # central differences in float64 with h = 1e-4 of each gain at rtol 1e-11: the
+    # difference error is O(h^2 f''') + O(rtol / h), about 1e-7 relative, so 1e-5.
+    system = _system(num_modes=1)
+    reference = jt.ExponentialLaw(20e3, -3e-4, 5e3)
+    state = jt.TetherState(1, pitch=0.1, roll=0.05, out_of_plane=[0.5])
+
+    def objective(gains):
+        law = TrackingLaw(reference, OMEGA, 1.0, 10.0, 0.0, gains[0], gains[1])
+        model = ClosedLoopModel(system, ORBIT, law)
+        result = jt.solve(
+            model,
+            state,
+            0.3 * float(ORBIT.period),
+            num_saves=16,
+            rtol=1e-11,
+            atol=1e-11,
+            adjoint=diffrax.ForwardMode(),
+        )
+        return jnp.stack(
+            [jnp.mean(result.pitch**2), jnp.mean(result.roll**2), result.length_rate[-1]]
+        )
+
+    gains = jnp.array([0.5, 3.0])
+    jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
+    compiled = eqx.filter_jit(objective)
+    for index in range(2):
+        step = 1e-4 * float(gains[index])
+        up = compiled(gains.at[index].add(step))
+        down = compiled(gains.at[index].add(-step))
+        central = np.asarray((up - down) / (2 * step))
+        np.testing.assert_allclose(jacobian[:, index], central, rtol=1e-5, atol=1e-12)
+    assert np.all(np.abs(jacobian) > 0)  # every objective depends on both gains
+
+
+# -- mission files --------------------------------------------------------------------
+
+_MISSION = """
+[orbit]
+altitude_km = 220.0
+
+[law]
+{law}
+
+[simulation]
+orbits = 1.0
+{extra}
+"""
+
+
+def test_mission_files_build_feedback_laws_and_reject_misplaced_keys():
+    from jaxtether.io import MissionError, loads_mission
+
+    tracking = loads_mission(
+        _MISSION.format(
+            law='type = "tracking"\nreference = "exponential"\ninitial_length_km = 100.0\n'
+            "final_length_km = 4.0\norbits_to_final = 6.0\nroll_gain = 5.0",
+            extra="[reel]\nmax_speed_m_per_s = 30.0",
+        )
+    )
+    assert isinstance(tracking.law, TrackingLaw)
+    assert float(tracking.law.roll_gain) == 5.0
+    assert float(tracking.law.reference.final_length) == 4e3
+    assert float(tracking.simulate_options()["limits"].max_speed) == 30.0
+    rupp = loads_mission(
+        _MISSION.format(
+            law='type = "rupp_tension"\ninitial_length_km = 10.0\ntarget_length_km = [5.0, 2.0]\n'
+            "gains = [[4.0, 2.0, 3.0], [5.0, 2.0, 3.0]]\nphase_end_orbits = [0.5]",
+            extra="",
+        )
+    )
+    assert isinstance(rupp.law, RuppTensionLaw)
+    np.testing.assert_allclose(rupp.law.switch_times, [0.5 * float(rupp.orbit.period)])
+    with pytest.raises(MissionError, match="reel: the \\[reel\\] section"):
+        loads_mission(
+            _MISSION.format(
+                law='type = "fixed"\ninitial_length_km = 10.0', extra="[reel]\nmin_tension_N = 1.0"
+            )
+        )
+    with pytest.raises(MissionError, match="law.reference: missing"):
+        loads_mission(_MISSION.format(law='type = "tracking"\ninitial_length_km = 10.0', extra=""))
+    with pytest.raises(MissionError, match="law.phase_end_orbits"):
+        loads_mission(
+            _MISSION.format(
+                law='type = "rupp_tension"\ninitial_length_km = 10.0\n'
+                "target_length_km = [5.0, 2.0]\ngains = [[4.0, 2.0, 3.0], [5.0, 2.0, 3.0]]",
+                extra="",
+            )
+        )
+    with pytest.raises(MissionError, match="law.roll_gain: not used"):
+        loads_mission(
+            _MISSION.format(
+                law='type = "fixed"\ninitial_length_km = 10.0\nroll_gain = 1.0', extra=""
+            )
+        )
