@@ -51,6 +51,11 @@ class AbstractFeedbackLaw(eqx.Module):
 
     @property
     @abc.abstractmethod
+    def initial_acceleration(self) -> Float[Array, ""]:
+        """$\\ddot L(0)$ (m/s^2) expected at the start, for the initial quasi-static strain."""
+
+    @property
+    @abc.abstractmethod
     def switch_times(self) -> Float[Array, " switches"]:
         """Times (s) at which the law itself jumps (phase changes), increasing."""
 

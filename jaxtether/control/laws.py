@@ -96,6 +96,12 @@ class RuppTensionLaw(AbstractFeedbackLaw):
         return self.start_rate
 
     @property
+    def initial_acceleration(self):
+        # The reel's acceleration follows from the tension balance (R2), not known
+        # before the strain is: the quasi-static start assumes none.
+        return jnp.zeros_like(self.start_rate)
+
+    @property
     def switch_times(self):
         return self.phase_end_times
 
@@ -185,6 +191,10 @@ class TrackingLaw(AbstractFeedbackLaw):
     @property
     def initial_rate(self):
         return self.reference(0.0).rate
+
+    @property
+    def initial_acceleration(self):
+        return self.reference(0.0).acceleration
 
     @property
     def switch_times(self):

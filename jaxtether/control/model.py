@@ -126,9 +126,11 @@ class ClosedLoopModel(AbstractModel):
         return self.law.switch_times
 
     def static_strain(self, t, pitch=0.0, roll=0.0) -> Float[Array, ""]:
-        """Eq. (P15) at the initial length and rate, with $\\ddot L = 0$."""
-        length = self.law.initial_length
-        modal = self.modal(LengthHistory(length, self.law.initial_rate, jnp.zeros_like(length)))
+        """Eq. (P15) at the initial length, rate and the law's initial acceleration."""
+        law = self.law
+        modal = self.modal(
+            LengthHistory(law.initial_length, law.initial_rate, law.initial_acceleration)
+        )
         return modal.static_strain(t, pitch, roll)
 
     def outputs(self, t, y) -> ModelOutputs:
