@@ -107,9 +107,11 @@ class Reel(eqx.Module):
             ("coulomb_speed", self.coulomb_speed > 0, "> 0 m/s"),
         )
         for name, ok, allowed in checks:
-            if isinstance(ok, jax.core.Tracer):
-                continue
-            if not bool(ok):
+            try:
+                valid = bool(ok)
+            except jax.errors.ConcretizationTypeError:
+                continue  # built inside a trace: the values are checked where they are known
+            if not valid:
                 raise ValueError(f"Reel.{name} = {getattr(self, name)}; give a value {allowed}.")
 
     def acceleration(self, tension_at_reel, commanded_tension, length_rate) -> Float[Array, ""]:
@@ -163,9 +165,11 @@ class ReelLimits(eqx.Module):
             ("floor_mass", self.floor_mass > 0, "> 0 kg"),
         )
         for name, ok, allowed in checks:
-            if isinstance(ok, jax.core.Tracer):
-                continue
-            if not bool(ok):
+            try:
+                valid = bool(ok)
+            except jax.errors.ConcretizationTypeError:
+                continue  # built inside a trace: the values are checked where they are known
+            if not valid:
                 raise ValueError(
                     f"ReelLimits.{name} = {getattr(self, name)}; give a value {allowed}."
                 )
