@@ -8,7 +8,9 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from . import _validation, physical
+from .control import AbstractFeedbackLaw, ClosedLoopModel, Reel, ReelLimits
 from .deployment import AbstractDeploymentLaw
+from .models.base import AbstractModel
 from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
 from .state import TetherState
@@ -50,6 +52,10 @@ class SimulationResult(eqx.Module):
     - `result`: the diffrax result code; `succeeded` tells whether it is a success.
     - `time_reached`: how far the solver got (s): the duration for a finished run, the
       time of its last step for one that stopped early (`None` where not recorded).
+    - `command`: what a feedback law commanded (`jaxtether.control`), named with its
+      unit by `command_name` (`"reel_acceleration_m_per_s2"` under rate control,
+      `"reel_tension_N"` under tension control), and `length_rate` $\\dot L$ (m/s);
+      all `None` under a prescribed law.
     """
 
     time: Float[Array, " times"]
@@ -66,6 +72,9 @@ class SimulationResult(eqx.Module):
     result: diffrax.RESULTS
     num_modes: int = eqx.field(static=True)
     time_reached: Array | None = None
+    command: Float[Array, " times"] | None = None
+    length_rate: Float[Array, " times"] | None = None
+    command_name: str | None = eqx.field(static=True, default=None)
 
     @property
     def pitch(self) -> Float[Array, " times"]:
@@ -117,12 +126,12 @@ class SimulationResult(eqx.Module):
         return to_dataset(self)
 
 
-def _vector_field(t, y, model: ModalModel | LinearisedModel):
+def _vector_field(t, y, model: AbstractModel):
     return model.vector_field(t, y)
 
 
 def solve(
-    model: ModalModel | LinearisedModel,
+    model: AbstractModel,
     initial_state: TetherState,
     duration: float | Array,
     *,
@@ -134,7 +143,7 @@ def solve(
     adjoint: diffrax.AbstractAdjoint | None = None,
     progress: bool = False,
 ) -> SimulationResult:
-    """Integrate `model` from `initial_state` over `duration` (s): pure and jittable.
+    """Integrate `model` (any `AbstractModel`) from `initial_state` over `duration` (s).
 
     Unlike `simulate` it raises nothing on solver failure: check `result.succeeded`.
     Compiled with `equinox.filter_jit`; `num_saves`, `solver`, `max_steps` and
@@ -322,9 +331,9 @@ def _solve(
         strain = model.static_strain(0.0, initial_state.pitch, initial_state.roll)
     q0 = initial_state.coordinates(strain)
     qdot0 = initial_state.velocities()
-    y0 = model.pack(q0, qdot0)
+    y0 = model.initial_state(q0, qdot0)
     save_times = jnp.linspace(0.0, duration, num_saves)
-    switch_times = model.law.switch_times
+    switch_times = model.switch_times
     has_switches = switch_times.shape[0] > 0  # a shape is static
     # Step onto the law's switches, where L_dot or L_ddot jumps. The switches move with
     # the law's parameters. Integrated in t, their motion would reach the derivative
@@ -384,36 +393,34 @@ def _solve(
     return _result(model, solution, jnp.where(valid, time_reached, 0.0))
 
 
-def _result(model: ModalModel | LinearisedModel, solution, time_reached=None) -> SimulationResult:
-    def outputs(t, y):
-        q, qdot = model.unpack(y)
-        tension_a, tension_b = model.end_tensions(t, q)
-        return q, qdot, tension_a, tension_b, model.jacobi_integral(t, q, qdot)
-
+def _result(model: AbstractModel, solution, time_reached=None) -> SimulationResult:
     times = solution.ts
-    q, qdot, tension_a, tension_b, jacobi = jax.vmap(outputs)(times, solution.ys)
+    saved = jax.vmap(model.outputs)(times, solution.ys)
     return SimulationResult(
         time=times,
         orbits=times / model.orbit.period,
-        length=jax.vmap(lambda t: model.law(t).length)(times),
-        coordinates=q,
-        velocities=qdot,
-        tension_shuttle=tension_a,
-        tension_subsatellite=tension_b,
-        jacobi=jacobi,
+        length=saved.length,
+        coordinates=saved.coordinates,
+        velocities=saved.velocities,
+        tension_shuttle=saved.tension_shuttle,
+        tension_subsatellite=saved.tension_subsatellite,
+        jacobi=saved.jacobi,
         num_steps=solution.stats["num_steps"],
         num_accepted_steps=solution.stats["num_accepted_steps"],
         num_rejected_steps=solution.stats["num_rejected_steps"],
         result=solution.result,
         num_modes=model.system.num_modes,
         time_reached=time_reached,
+        command=saved.command,
+        length_rate=saved.length_rate,
+        command_name=getattr(model, "command_name", None),
     )
 
 
 def simulate(
     system: TetherSystem,
     orbit: KeplerOrbit,
-    law: AbstractDeploymentLaw,
+    law: AbstractDeploymentLaw | AbstractFeedbackLaw,
     initial_state: TetherState | None = None,
     *,
     duration: float | None = None,
@@ -427,6 +434,8 @@ def simulate(
     equations: str = "nonlinear",
     reference_pitch: float = 0.0,
     progress: bool = False,
+    reel: Reel | None = None,
+    limits: ReelLimits | None = None,
 ) -> SimulationResult:
     """Simulate the modal model and check the outcome.
 
@@ -444,6 +453,10 @@ def simulate(
     - `equations`: `"nonlinear"` (default) or `"linearised"`, the paper's comparison
       mode (`LinearisedModel`), linearised about `reference_pitch` (rad).
     - `progress`: show a progress bar (tqdm) while integrating.
+    - `reel`, `limits`: for a feedback `law` (`jaxtether.control`): the `Reel` (tension
+      control) and the `ReelLimits`; defaults `Reel()` and `ReelLimits()`. A feedback law
+      makes the length a state (`ClosedLoopModel`); a prescribed law leaves the state
+      vector, and every number, as it was.
 
     **Returns:** a `SimulationResult`.
 
@@ -485,14 +498,30 @@ def simulate(
             raise ValueError(
                 f"initial_state.{name} = {np.asarray(value)} is not finite; give finite numbers."
             )
-    _check_law_over(law, system, duration)
-    _check_amplitudes(initial_state, law)
-    physical.check_before_run(system, orbit, law, duration)
-    model = ModalModel(system, orbit, law, tuple(forces))
-    if equations == "linearised":
-        model = LinearisedModel(model, reference_pitch)
-    elif equations != "nonlinear":
-        raise ValueError(f"equations = {equations!r}; choose 'nonlinear' or 'linearised'.")
+    if isinstance(law, AbstractFeedbackLaw):
+        if equations != "nonlinear":
+            raise ValueError(
+                f"equations = {equations!r} with a feedback law; closed-loop runs use the "
+                "nonlinear equations: leave equations = 'nonlinear'."
+            )
+        model = ClosedLoopModel(
+            system,
+            orbit,
+            law,
+            tuple(forces),
+            Reel() if reel is None else reel,
+            ReelLimits() if limits is None else limits,
+        )
+    else:
+        # The length of a prescribed law is known before the run: check it now.
+        _check_law_over(law, system, duration)
+        _check_amplitudes(initial_state, law)
+        physical.check_before_run(system, orbit, law, duration)
+        model = ModalModel(system, orbit, law, tuple(forces))
+        if equations == "linearised":
+            model = LinearisedModel(model, reference_pitch)
+        elif equations != "nonlinear":
+            raise ValueError(f"equations = {equations!r}; choose 'nonlinear' or 'linearised'.")
     result = solve(
         model,
         initial_state,
