@@ -352,10 +352,9 @@ def section_rhs():
 
 _COMPILE_PROBE = """
 import json, sys, time
+from jaxtether import runtime
+runtime.configure(directory=sys.argv[1])  # before equinox is imported
 import diffrax, jax, jax.numpy as jnp
-from jaxtether.cli import enable_compilation_cache, errors_as_nan
-errors_as_nan()
-enable_compilation_cache(sys.argv[1])
 import jaxtether as jt
 from jaxtether import cases
 case = cases.fig2a()

@@ -5,10 +5,9 @@ it, and `jaxtether run jaxtether/missions/CASE.toml` is the same thing.
 """
 
 import dataclasses
-import importlib.resources
 
 from .deployment import AbstractDeploymentLaw
-from .io.mission import Mission, loads_mission, with_overrides
+from .io.mission import Mission, shipped_mission, shipped_names, with_num_modes
 from .orbit import KeplerOrbit
 from .state import TetherState
 from .system import TetherSystem
@@ -43,27 +42,15 @@ PAPER_STATEMENTS = {
 
 def names() -> list[str]:
     """The shipped case names."""
-    folder = importlib.resources.files("jaxtether") / "missions"
-    return sorted(
-        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
-    )
+    return shipped_names()
 
 
 def mission(name: str, num_modes: int | None = None) -> Mission:
-    """The shipped mission `name`, optionally with another number of modes."""
-    if name not in names():
-        raise ValueError(f"unknown case {name!r}; known cases: {', '.join(names())}")
-    text = (importlib.resources.files("jaxtether") / "missions" / f"{name}.toml").read_text()
-    loaded = loads_mission(text)
+    """The shipped mission `name`, optionally with another number of modes (initial
+    amplitudes truncated or padded with zeros)."""
+    loaded = shipped_mission(name)
     if num_modes is not None:
-        overrides = {"system.num_modes": num_modes}
-        # Initial amplitudes follow the number of modes: truncated, or padded with zeros.
-        for key in ("in_plane_m", "out_of_plane_m"):
-            amplitudes = list(loaded.table["initial_state"].get(key, []))
-            if amplitudes:
-                padded = (amplitudes + [0.0] * num_modes)[:num_modes]
-                overrides[f"initial_state.{key}"] = padded
-        loaded = with_overrides(loaded, overrides)
+        loaded = with_num_modes(loaded, num_modes)
     return loaded
 
 

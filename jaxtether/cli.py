@@ -1,46 +1,12 @@
 """Command line: `jaxtether reproduce CASE --out DIR`."""
 
 import argparse
-import os
 import pathlib
 import sys
 import time
 
-
-def enable_compilation_cache(directory: str | None = None) -> pathlib.Path:
-    """Turn on JAX's persistent compilation cache, so a second run skips the compile.
-
-    The directory is `directory`, else `$JAXTETHER_CACHE_DIR`, else
-    `$XDG_CACHE_HOME/jaxtether/jax` (default `~/.cache/jaxtether/jax`).
-    """
-    import jax
-
-    if directory is None:
-        directory = os.environ.get("JAXTETHER_CACHE_DIR")
-    if directory is None:
-        base = os.environ.get("XDG_CACHE_HOME", os.path.join(os.path.expanduser("~"), ".cache"))
-        directory = os.path.join(base, "jaxtether", "jax")
-    path = pathlib.Path(directory)
-    path.mkdir(parents=True, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    # Cache every compilation: the solve's compile is seconds, the lookup milliseconds.
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    return path
-
-
-def errors_as_nan() -> None:
-    """Make equinox's runtime checks return NaN instead of raising through a callback.
-
-    Compiled code that holds a host callback is never written to JAX's persistent
-    cache, and diffrax's runtime checks (`equinox.error_if`) are such callbacks. Equinox
-    reads `EQX_ON_ERROR` once, at import, so the command line sets both the variable
-    and the value equinox already read, before anything is traced. Nothing is lost:
-    `simulate` turns a failed or non-finite solve into a readable `SimulationError`.
-    """
-    import equinox._errors
-
-    os.environ["EQX_ON_ERROR"] = "nan"
-    equinox._errors.EQX_ON_ERROR = "nan"
+from . import runtime
+from .montecarlo import command as montecarlo_command
 
 
 def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
@@ -173,7 +139,19 @@ def _run(arguments) -> int:
     return 0
 
 
+def _command_and_cache(argv) -> tuple[str | None, bool]:
+    """The sub-command and whether the cache is on, read before the full parser is built."""
+    first = argparse.ArgumentParser(add_help=False)
+    first.add_argument("--no-cache", action="store_true")
+    first.add_argument("command", nargs="?")
+    known, _ = first.parse_known_args(argv)
+    return known.command, not known.no_cache
+
+
 def main(argv=None) -> int:
+    command, cache = _command_and_cache(sys.argv[1:] if argv is None else argv)
+    # Before anything imports equinox (jaxtether.runtime says why).
+    runtime.configure(cache=cache)
     parser = argparse.ArgumentParser(
         prog="jaxtether",
         description="Deployment dynamics of tethered two-body systems (Modi & Misra 1979).",
@@ -214,15 +192,13 @@ def main(argv=None) -> int:
     )
     run.add_argument("mission", help="path to the mission TOML file")
     run.add_argument("--out", required=True, help="output directory (created if missing)")
-    for command in (reproduce, run):
-        command.add_argument(
+    for subparser in (reproduce, run):
+        subparser.add_argument(
             "--progress",
             action="store_true",
             help="show a progress bar while integrating (turns the compilation cache off "
             "for that solve: the bar is a host callback)",
         )
-    from .montecarlo import command as montecarlo_command
-
     montecarlo = commands.add_parser(
         "montecarlo",
         help="run or resume a Monte Carlo study from a TOML config",
@@ -238,15 +214,15 @@ def main(argv=None) -> int:
         "peak B1, verification at higher fidelity, DIR/optimised.toml for jaxtether run. "
         "The history is written each iteration and a re-run resumes.",
     )
-    from .optimise import command as optimise_command
+    if command == "optimise":
+        # Only for this command: the optimisation package imports optax and equinox,
+        # which must come after runtime.configure.
+        from .optimise import command as optimise_command
 
-    optimise_command.build_parser(optimise)
+        optimise_command.build_parser(optimise)
     arguments = parser.parse_args(argv)
     if arguments.command == "montecarlo":
         return montecarlo_command.run(arguments)
-    if not arguments.no_cache:
-        errors_as_nan()
-        enable_compilation_cache()
     if arguments.command == "optimise":
         return optimise_command.run(arguments)
     if arguments.command == "reproduce":

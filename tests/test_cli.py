@@ -8,7 +8,7 @@ from jaxtether.cli import main
 
 COLUMNS = (
     "t_s,orbits,length_m,pitch_deg,roll_deg,strain,B1_m,B2_m,B3_m,A1_m,A2_m,A3_m,"
-    "tension_a_N,tension_b_N"
+    "tension_shuttle_N,tension_subsatellite_N,jacobi_J"
 )
 
 
@@ -33,7 +33,7 @@ def test_reproduce_fig2a_writes_figure_table_and_summary(tmp_path, capsys):
     lines = (tmp_path / "fig2a.csv").read_text().splitlines()
     assert lines[0] == COLUMNS
     table = np.loadtxt(tmp_path / "fig2a.csv", delimiter=",", skiprows=1)
-    assert table.shape == (1001, 14)
+    assert table.shape == (1001, 15)
     summary = json.loads((tmp_path / "fig2a.json").read_text())
     pitch = summary["max_abs_pitch_deg"]
     # The JSON maxima are those of the CSV series (same run, written twice).

@@ -108,21 +108,42 @@ def test_netcdf_reopens_with_units_and_dimensions(short_result, tmp_path):
 
     path = io.write_netcdf(short_result, tmp_path / "run.nc")
     with xr.open_dataset(path) as dataset:
-        assert dataset["in_plane"].dims == ("time", "mode")
-        assert dataset["pitch"].attrs["units"] == "deg"
-        assert dataset["tension_shuttle"].attrs["units"] == "N"
-        assert dataset["time"].attrs["units"] == "s"
+        assert dataset["B_m"].dims == ("t_s", "mode")
+        assert dataset["pitch_deg"].attrs["units"] == "deg"
+        assert dataset["tension_shuttle_N"].attrs["units"] == "N"
+        assert dataset["t_s"].attrs["units"] == "s"
         # Written as float64, reopened bit for bit.
-        np.testing.assert_array_equal(dataset["pitch"].values, np.asarray(short_result.pitch_deg))
+        np.testing.assert_array_equal(
+            dataset["pitch_deg"].values, np.asarray(short_result.pitch_deg)
+        )
         np.testing.assert_array_equal(dataset["mode"].values, [1, 2])
+        # One naming: every DataFrame column is a NetCDF variable of the same name, or
+        # mode n of B_m / A_m.
+        frame = short_result.to_dataframe()
+        for column in frame.columns:
+            if column[0] in "AB" and column[1:-2].isdigit():
+                values = dataset[f"{column[0]}_m"].sel(mode=int(column[1:-2])).values
+            else:
+                values = dataset[column].values
+            np.testing.assert_array_equal(values, frame[column].to_numpy())
 
 
 def test_dataframe_columns_carry_units(short_result):
     frame = short_result.to_dataframe()
-    assert frame.index.name == "time_s"
+    assert frame.index.name == "t_s"
     for column in ("pitch_deg", "B1_m", "A2_m", "tension_shuttle_N", "length_m"):
         assert column in frame.columns
     np.testing.assert_array_equal(frame["B2_m"].to_numpy(), np.asarray(short_result.in_plane[:, 1]))
+
+
+def test_csv_and_dataframe_share_the_column_names(short_result, tmp_path):
+    path = io.write_csv(short_result, tmp_path / "run.csv")
+    header = path.read_text().splitlines()[0].split(",")
+    frame = short_result.to_dataframe()
+    assert header == [frame.index.name, *frame.columns]
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    # The CSV holds 10 significant digits (%.10g): a relative error below 5e-10.
+    np.testing.assert_allclose(table[:, 1:], frame.to_numpy(), rtol=1e-9, atol=0.0)
 
 
 def test_reprs_show_units():

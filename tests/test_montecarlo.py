@@ -2,8 +2,10 @@
 
 The physics is cut down, and every study below has the same compiled shape (vmap
 batches of 16 runs, whatever the chunk size), so the file compiles the batched
-simulation once: N = 1, 0.05 orbit of the Fig. 2(a) deployment, Tsit5, 21 saved points.
-The Dask cluster runs its workers as threads of this process to share that compilation.
+simulation once: N = 1, 0.05 orbit of the Fig. 2(a) deployment, Tsit5, 21 saved points,
+from a mission file that the tests write (`MISSION`). The Dask cluster runs its workers
+as threads of this process to share that compilation. At the end, two tiny studies on
+other missions (drag; an eccentric inclined orbit) run from the command line.
 """
 
 import math
@@ -33,32 +35,52 @@ from jaxtether.montecarlo.storage import ResultStore
 # Inputs spread wide enough that the stiffest runs (large EA, large B1) need more than
 # max_steps = 1500 Tsit5 steps over 0.05 orbit, while the others need 500-1400: the
 # study always holds solver failures, which must be recorded and must not stop the rest.
-TOML = """
-[study]
-case = "fig2a"
+MISSION = """
+[system]
 num_modes = 1
+
+[orbit]
+perigee_altitude_km = 220.0
+
+[law]
+type = "combination"
+initial_length_km = 1.0
+rate_per_s = 0.0005
+first_switch_length_km = 10.0
+second_switch_length_km = 90.0
+
+[simulation]
 orbits = 0.05
+num_saves = 21
+max_steps = 1500
+
+[output]
+name = "short_fig2a"
+"""
+
+TOML = """
+mission = "short_fig2a.toml"
+
+[study]
 num_runs = 64
 seed = 2024
 batch_size = 16
 chunk_size = 16
-num_saves = 21
 trace_points = 6
 series_runs = 3
 solver = "tsit5"
-max_steps = 1500
 
-[uncertain.pitch]
+[uncertain.pitch_deg]
 distribution = "normal"
 mean = 0.0
-std = 0.02
+std = 1.0
 
-[uncertain.axial_stiffness]
+[uncertain.axial_stiffness_N]
 distribution = "lognormal"
 median = 5.0e4
 sigma = 1.0
 
-[uncertain.in_plane_1]
+[uncertain.B1_m]
 distribution = "normal"
 mean = 0.0
 std = 1.0
@@ -76,10 +98,24 @@ min_tension_N = [0.0]
 """
 
 
+@pytest.fixture(scope="module", autouse=True)
+def study_directory(tmp_path_factory):
+    """A directory holding the user's mission file, where the config file would be."""
+    directory = tmp_path_factory.mktemp("study")
+    (directory / "short_fig2a.toml").write_text(MISSION)
+    global _STUDY_DIRECTORY
+    _STUDY_DIRECTORY = directory
+    return directory
+
+
+_STUDY_DIRECTORY = None
+
+
 def _config(**changes) -> MonteCarloConfig:
     data = tomllib.loads(TOML)
     data["study"].update(changes)
-    return config_from_dict(data)
+    # As load_config does for a file: the mission path is relative to the config file.
+    return config_from_dict(data, relative_to=_STUDY_DIRECTORY / "study.toml")
 
 
 def _assert_same(left: pd.DataFrame, right: pd.DataFrame):
@@ -120,21 +156,47 @@ def test_invalid_distribution_is_rejected_naming_the_entry(entry, message):
     data = tomllib.loads(TOML)
     data["uncertain"]["pitch"] = entry
     with pytest.raises(ValueError, match=message):
-        config_from_dict(data)
+        config_from_dict(data, relative_to=_STUDY_DIRECTORY / "study.toml")
 
 
 def test_unknown_parameter_is_rejected_naming_it():
     data = tomllib.loads(TOML)
     data["uncertain"]["pitchh"] = {"distribution": "normal", "mean": 0.0, "std": 1.0}
     with pytest.raises(ValueError, match="unknown uncertain parameter 'pitchh'"):
-        config_from_dict(data)
+        config_from_dict(data, relative_to=_STUDY_DIRECTORY / "study.toml")
     # A mode beyond num_modes and a drag input without drag say what to change.
-    with pytest.raises(ValueError, match="'in_plane_2'.*num_modes = 1"):
-        MonteCarloConfig(num_modes=1, uncertainties={"in_plane_2": Normal(0.0, 1.0)})
-    with pytest.raises(ValueError, match="'density_scale'.*drag = true"):
+    with pytest.raises(ValueError, match="'B2_m'.*num_modes = 1"):
+        MonteCarloConfig(num_modes=1, uncertainties={"B2_m": Normal(0.0, 1.0)})
+    with pytest.raises(ValueError, match="'density_scale'.*needs drag.*atmosphere"):
         MonteCarloConfig(uncertainties={"density_scale": LogNormal(1.0, 0.3)})
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['chunks'\] in \[study\]"):
-        config_from_dict({"study": {"chunks": 3}})
+        config_from_dict({"mission": "fig2a", "study": {"chunks": 3}})
+    # Names of the earlier format (SI units, no unit in the name) name today's key.
+    with pytest.raises(ValueError, match="'pitch'.*now called pitch_deg"):
+        MonteCarloConfig(uncertainties={"pitch": Normal(0.0, 0.01)})
+    with pytest.raises(ValueError, match="'in_plane_1'.*now called B1_m"):
+        MonteCarloConfig(uncertainties={"in_plane_1": Normal(0.0, 1.0)})
+    from jaxtether.io import loads_mission
+
+    fixed = loads_mission(
+        MISSION.split("[law]")[0]
+        + '[law]\ntype = "fixed"\ninitial_length_km = 1.0\n[simulation]\norbits = 0.05\n'
+    )
+    with pytest.raises(ValueError, match="'rate_bias'.*FixedLength.*has no rate"):
+        MonteCarloConfig(mission=fixed, uncertainties={"rate_bias": Normal(0.0, 0.01)})
+
+
+def test_old_case_key_fails_naming_the_mission_key():
+    # The earlier [study] case = "fig2a" fails with a message that names mission = ...
+    with pytest.raises(ValueError, match='study.case .*mission = "fig2a"'):
+        config_from_dict({"study": {"case": "fig2a"}})
+    for key, new in (("orbits", "simulation.orbits"), ("drag", r"\[atmosphere\]")):
+        with pytest.raises(ValueError, match=f"study.{key} .*{new}"):
+            config_from_dict({"mission": "fig2a", "study": {key: 1}})
+    with pytest.raises(ValueError, match="mission: missing"):
+        config_from_dict({"study": {"num_runs": 3}})
+    with pytest.raises(ValueError, match="mission = 'nowhere.toml': no file"):
+        config_from_dict({"mission": "nowhere.toml"})
 
 
 def test_python_distributions_validate():
@@ -151,9 +213,9 @@ def test_python_distributions_validate():
 
 def test_draws_do_not_depend_on_chunking_or_on_other_inputs():
     inputs = {
-        "pitch": Normal(0.0, 0.02),
-        "axial_stiffness": LogNormal(5e4, 0.3),
-        "in_plane_1": Truncated(Normal(0.0, 1.0), -2.0, 2.0),
+        "pitch_deg": Normal(0.0, 0.02),
+        "axial_stiffness_N": LogNormal(5e4, 0.3),
+        "B1_m": Truncated(Normal(0.0, 1.0), -2.0, 2.0),
         "rate_bias": Uniform(-0.05, 0.05),
     }
     whole = sample(inputs, 7, np.arange(64))
@@ -162,31 +224,31 @@ def test_draws_do_not_depend_on_chunking_or_on_other_inputs():
         joined = np.concatenate([np.asarray(piece[name]) for piece in pieces])
         # Bitwise: a run's key is fold_in(fold_in(key(seed), run), crc32(name)).
         np.testing.assert_array_equal(joined, np.asarray(whole[name]), err_msg=name)
-    alone = sample({"pitch": inputs["pitch"]}, 7, np.arange(64))
-    np.testing.assert_array_equal(np.asarray(alone["pitch"]), np.asarray(whole["pitch"]))
+    alone = sample({"pitch_deg": inputs["pitch_deg"]}, 7, np.arange(64))
+    np.testing.assert_array_equal(np.asarray(alone["pitch_deg"]), np.asarray(whole["pitch_deg"]))
     # Another seed gives other draws (equality would mean the seed is ignored).
     other = sample(inputs, 8, np.arange(64))
-    assert not np.any(np.asarray(other["pitch"]) == np.asarray(whole["pitch"]))
+    assert not np.any(np.asarray(other["pitch_deg"]) == np.asarray(whole["pitch_deg"]))
 
 
 def test_draws_follow_their_distributions():
     n = 4000
     draws = sample(
         {
-            "pitch": Normal(0.1, 0.02),
-            "axial_stiffness": LogNormal(5e4, 0.3),
-            "in_plane_1": Truncated(Normal(0.0, 1.0), -0.5, 2.0),
+            "pitch_deg": Normal(0.1, 0.02),
+            "axial_stiffness_N": LogNormal(5e4, 0.3),
+            "B1_m": Truncated(Normal(0.0, 1.0), -0.5, 2.0),
             "rate_bias": Uniform(-0.05, 0.05),
         },
         0,
         np.arange(n),
     )
-    pitch = np.asarray(draws["pitch"])
+    pitch = np.asarray(draws["pitch_deg"])
     # Sample mean within 4 standard errors (a 6e-5 chance of a false failure).
     assert abs(pitch.mean() - 0.1) < 4 * 0.02 / math.sqrt(n)
-    log_ea = np.log(np.asarray(draws["axial_stiffness"]))
+    log_ea = np.log(np.asarray(draws["axial_stiffness_N"]))
     assert abs(np.median(log_ea) - math.log(5e4)) < 4 * 1.2533 * 0.3 / math.sqrt(n)
-    b1 = np.asarray(draws["in_plane_1"])
+    b1 = np.asarray(draws["B1_m"])
     assert b1.min() >= -0.5 and b1.max() <= 2.0  # truncation is exact, not clipped
     bias = np.asarray(draws["rate_bias"])
     assert bias.min() >= -0.05 and bias.max() < 0.05
@@ -198,19 +260,19 @@ def test_drawn_inputs_reach_the_model():
     from jaxtether.montecarlo.sampling import apply_inputs
 
     config = MonteCarloConfig(
+        mission="fig2c",  # a shipped case with drag
         num_modes=2,
-        drag=True,
         uncertainties={"density_scale": LogNormal(1.0, 0.3)},
     )
     model, state, _ = nominal_model(config)
     inputs = {
-        "pitch": 0.01,
-        "roll_rate": 2e-5,
-        "in_plane_2": 0.7,
-        "out_of_plane_1": -0.3,
+        "pitch_deg": 0.5,
+        "roll_rate_deg_per_s": 2e-3,
+        "B2_m": 0.7,
+        "A1_m": -0.3,
         "rate_bias": 0.1,
-        "axial_stiffness": 6e4,
-        "subsatellite_mass": 140.0,
+        "axial_stiffness_N": 6e4,
+        "subsatellite_mass_kg": 140.0,
         "tether_drag_coefficient": 2.4,
         "subsatellite_drag_coefficient": 2.1,
         "density_scale": 1.7,
@@ -218,8 +280,10 @@ def test_drawn_inputs_reach_the_model():
     inputs = {name: jax.numpy.asarray(value) for name, value in inputs.items()}
     new_model, new_state = apply_inputs(model, state, inputs)
     drag = new_model.forces[0]
-    # Each draw lands in its own field, unchanged (exact), and nothing else moves.
-    assert float(new_state.pitch) == 0.01 and float(new_state.roll_rate) == 2e-5
+    # Each draw lands in its own field (angles converted from degrees: to 1 ulp), and
+    # nothing else moves.
+    assert float(new_state.pitch) == pytest.approx(np.deg2rad(0.5), rel=1e-15)
+    assert float(new_state.roll_rate) == pytest.approx(np.deg2rad(2e-3), rel=1e-15)
     np.testing.assert_array_equal(np.asarray(new_state.in_plane), [0.0, 0.7])
     np.testing.assert_array_equal(np.asarray(new_state.out_of_plane), [-0.3, 0.0])
     assert float(new_model.law.rate) == float(model.law.rate) * 1.1
@@ -248,7 +312,7 @@ def test_every_run_recorded_and_failures_kept(reference):
     assert np.isfinite(good["peak_pitch_deg"]).all() and (good["num_steps"] < 1500).all()
     # The failures are the stiff tethers: every failed run has a larger EA than the
     # median successful one (the step count follows the axial frequency sqrt(EA)).
-    assert failed["input_axial_stiffness"].min() > good["input_axial_stiffness"].median()
+    assert failed["input_axial_stiffness_N"].min() > good["input_axial_stiffness_N"].median()
 
 
 def test_chunk_size_does_not_change_results(reference, tmp_path):
@@ -341,16 +405,26 @@ def test_series_subset_matches_traces(reference):
     assert sorted(series["run"].unique()) == [0, 1, 2]  # series_runs = 3
     assert len(traces) == 64 * 6  # trace_points for every run
     for run in (0, 1, 2):
-        pitch = series.loc[series["run"] == run, "pitch_rad"].to_numpy()
+        pitch = series.loc[series["run"] == run, "pitch_deg"].to_numpy()
         trace = traces.loc[traces["run"] == run, "pitch_deg"].to_numpy()
         index = np.round(np.linspace(0, 20, 6)).astype(int)
-        # Same saved values, converted to degrees in two places: round-off only.
-        np.testing.assert_allclose(np.rad2deg(pitch[index]), trace, rtol=1e-12, atol=1e-15)
+        # The same saved values, through the same conversion in the same program: exact.
+        np.testing.assert_array_equal(pitch[index], trace)
         good = bool(summary.loc[run, "succeeded"])
         if good:
-            np.testing.assert_allclose(
-                np.max(np.abs(np.rad2deg(pitch))), summary.loc[run, "peak_pitch_deg"], rtol=1e-12
-            )
+            assert np.max(np.abs(pitch)) == summary.loc[run, "peak_pitch_deg"]
+    # The series use the column names of every other table (jaxtether.io.columns).
+    assert list(series.columns[:9]) == [
+        "run",
+        "point",
+        "t_s",
+        "orbits",
+        "length_m",
+        "pitch_deg",
+        "roll_deg",
+        "strain",
+        "B1_m",
+    ]
 
 
 # -- statistics, report and command line -------------------------------------------------
@@ -375,12 +449,13 @@ def test_statistics(reference):
         exceedance_table(summary, {"peak_pich_deg": [1.0]})
 
 
-def test_command_line_resumes_and_writes_report(reference, tmp_path):
+def test_command_line_resumes_and_writes_report(reference, tmp_path, capsys):
     out, summary = reference
     copy = tmp_path / "out"
     shutil.copytree(out, copy)
     config_path = tmp_path / "study.toml"
     config_path.write_text(TOML)
+    (tmp_path / "short_fig2a.toml").write_text(MISSION)  # beside the config, as a user has it
     # The TOML file describes the reference study exactly, so every chunk is on disk
     # and the command only reads, summarises and plots.
     status = main([str(config_path), "--out", str(copy), "--no-progress", "--no-cache"])
@@ -389,8 +464,24 @@ def test_command_line_resumes_and_writes_report(reference, tmp_path):
         assert (copy / name).stat().st_size > 0, name
     _assert_same(pd.read_parquet(copy / "summary.parquet"), summary)
     bad = tmp_path / "bad.toml"
-    bad.write_text(TOML.replace("std = 0.02", "std = -0.02"))
+    bad.write_text(TOML.replace("mean = 0.0\nstd = 1.0", "mean = 0.0\nstd = -1.0", 1))
     assert main([str(bad), "--out", str(tmp_path / "bad"), "--no-progress", "--no-cache"]) == 2
+    # An old config (case = ...) and a bad mission file fail before anything runs, with
+    # exit status 2 and a message that names the key.
+    old = tmp_path / "old.toml"
+    old.write_text(
+        TOML.replace('mission = "short_fig2a.toml"', "").replace(
+            "[study]", '[study]\ncase = "fig2a"'
+        )
+    )
+    (tmp_path / "broken.toml").write_text(MISSION.replace("num_saves = 21", "num_saves = 1"))
+    broken = tmp_path / "uses_broken.toml"
+    broken.write_text(TOML.replace("short_fig2a.toml", "broken.toml"))
+    capsys.readouterr()
+    for path, message in ((old, "mission = "), (broken, "simulation.num_saves = 1")):
+        assert main([str(path), "--out", str(tmp_path / "no"), "--no-cache"]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
 
 
 def test_write_report_statistics_json(reference):
@@ -399,3 +490,177 @@ def test_write_report_statistics_json(reference):
     assert statistics["outcomes"]["runs"] == 64
     assert sum(statistics["outcomes"]["results"].values()) == 64
     assert jax.config.jax_enable_x64  # the study ran in float64
+
+
+# -- a study on a user's own mission, from one command -----------------------------------
+
+# Two tiny studies (2 runs, N = 2, a fraction of an orbit), each on a mission file that
+# the test writes, each from one command. Run 0 is then simulated alone by
+# `jaxtether.simulate` from the same mission file with the drawn values put into the
+# mission's keys of the same name: a draw must replace exactly that key, and the study's
+# nominal must be the mission (its orbit, law, drag, initial state, tension_only, ...).
+DRAG_MISSION = """
+[system]
+num_modes = 2
+tension_only = true
+
+[orbit]
+perigee_altitude_km = 220.0
+
+[law]
+type = "uniform"
+initial_length_km = 20.0
+rate_per_s = 2e-4
+final_length_km = 30.0
+
+[atmosphere]
+model = "exponential_fit"
+fit_lower_altitude_km = 180.0
+fit_upper_altitude_km = 220.0
+density_scale = 1.3
+
+[initial_state]
+start_at_reference = true
+pitch_deg = 1.0
+
+[simulation]
+orbits = 0.1
+num_saves = 11
+
+[output]
+name = "drag"
+"""
+DRAG_STUDY = """
+mission = "missions/drag.toml"
+
+[study]
+num_runs = 2
+batch_size = 2
+chunk_size = 2
+seed = 3
+
+[uncertain.roll_deg]
+distribution = "normal"
+mean = 0.0
+std = 2.0
+
+[uncertain.B1_m]
+distribution = "uniform"
+low = -1.0
+high = 1.0
+
+[uncertain.pitch_rate_deg_per_s]
+distribution = "normal"
+mean = 0.0
+std = 1e-3
+"""
+ECCENTRIC_MISSION = """
+[system]
+num_modes = 2
+
+[orbit]
+perigee_altitude_km = 300.0
+eccentricity = 0.05
+inclination_deg = 51.6
+argument_of_perigee_deg = 30.0
+initial_true_anomaly_deg = 45.0
+
+[law]
+type = "exponential"
+initial_length_km = 5.0
+rate_per_s = 3e-4
+final_length_km = 20.0
+
+[initial_state]
+pitch_deg = 3.0
+in_plane_m = [0.5, 0.0]
+
+[simulation]
+duration_s = 400.0
+num_saves = 11
+
+[output]
+name = "eccentric"
+"""
+ECCENTRIC_STUDY = """
+mission = "missions/eccentric.toml"
+
+[study]
+num_runs = 2
+batch_size = 2
+chunk_size = 2
+seed = 4
+
+[uncertain.pitch_deg]
+distribution = "normal"
+mean = 3.0
+std = 2.0
+
+[uncertain.subsatellite_mass_kg]
+distribution = "uniform"
+low = 140.0
+high = 160.0
+
+[uncertain.A1_m]
+distribution = "normal"
+mean = 0.0
+std = 0.5
+"""
+# Mission key of each drawn input (the same name and unit) for the cross-check.
+_MISSION_KEYS = {
+    "pitch_deg": "initial_state.pitch_deg",
+    "roll_deg": "initial_state.roll_deg",
+    "pitch_rate_deg_per_s": "initial_state.pitch_rate_deg_per_s",
+    "subsatellite_mass_kg": "system.subsatellite_mass_kg",
+}
+
+
+@pytest.mark.parametrize(
+    "mission_text, study_text",
+    [(DRAG_MISSION, DRAG_STUDY), (ECCENTRIC_MISSION, ECCENTRIC_STUDY)],
+    ids=["drag", "eccentric_inclined"],
+)
+def test_study_of_a_users_mission_from_one_command(tmp_path, mission_text, study_text):
+    import jaxtether as jt
+    from jaxtether import io
+
+    (tmp_path / "missions").mkdir()
+    name = tomllib.loads(mission_text)["output"]["name"]
+    mission_path = tmp_path / "missions" / f"{name}.toml"
+    mission_path.write_text(mission_text)
+    config_path = tmp_path / "study.toml"
+    config_path.write_text(study_text)
+    out = tmp_path / "out"
+    assert main([str(config_path), "--out", str(out), "--no-progress", "--no-cache"]) == 0
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert list(summary["run"]) == [0, 1] and summary["succeeded"].all()
+
+    # Run 0 again, alone, from the mission file with its draws written into the mission.
+    run = summary.iloc[0]
+    overrides = {}
+    mission = io.load_mission(mission_path)
+    for name in tomllib.loads(study_text)["uncertain"]:
+        value = float(run[f"input_{name}"])
+        if name in _MISSION_KEYS:
+            overrides[_MISSION_KEYS[name]] = value
+        else:  # Bn_m / An_m: entry n of initial_state.in_plane_m / out_of_plane_m
+            key = "in_plane_m" if name[0] == "B" else "out_of_plane_m"
+            amplitudes = list(mission.table["initial_state"][key] or [0.0, 0.0])
+            amplitudes[int(name[1:-2]) - 1] = value
+            overrides[f"initial_state.{key}"] = amplitudes
+    alone = io.with_overrides(mission, overrides)
+    result = jt.simulate(
+        alone.system, alone.orbit, alone.law, alone.initial_state, **alone.simulate_options()
+    )
+    # One vmapped run against one plain run of the same equations, solver and
+    # tolerances (rtol = atol = 1e-8): the programs differ in round-off only, which the
+    # adaptive steps of this short run amplify far less than 1e-7.
+    # (atol 1e-9 deg for a roll that stays near zero.)
+    peaks = (("peak_pitch_deg", result.pitch_deg), ("peak_roll_deg", result.roll_deg))
+    for column, series in peaks:
+        np.testing.assert_allclose(
+            run[column], np.max(np.abs(np.asarray(series))), rtol=1e-7, atol=1e-9, err_msg=column
+        )
+    np.testing.assert_allclose(
+        run["final_pitch_deg"], float(result.pitch_deg[-1]), rtol=1e-7, atol=1e-9
+    )

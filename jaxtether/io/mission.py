@@ -8,6 +8,7 @@ allowed. `docs/missions.md` documents the format with an example.
 """
 
 import dataclasses
+import importlib.resources
 import math
 import pathlib
 import tomllib
@@ -548,6 +549,34 @@ def with_overrides(mission: Mission, overrides: dict) -> Mission:
     return _build(validate(table))
 
 
+def with_num_modes(mission: Mission, num_modes: int) -> Mission:
+    """A copy of `mission` with `num_modes` sine modes per plane; the initial amplitudes
+    follow, truncated or padded with zeros."""
+    overrides: dict = {"system.num_modes": num_modes}
+    for key in ("in_plane_m", "out_of_plane_m"):
+        amplitudes = list(mission.table["initial_state"].get(key, []))
+        if amplitudes:
+            overrides[f"initial_state.{key}"] = (amplitudes + [0.0] * num_modes)[:num_modes]
+    return with_overrides(mission, overrides)
+
+
+def shipped_names() -> list[str]:
+    """The names of the missions shipped in `jaxtether/missions/` (the paper's cases)."""
+    folder = importlib.resources.files("jaxtether") / "missions"
+    return sorted(
+        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
+    )
+
+
+def shipped_mission(name: str) -> Mission:
+    """The shipped mission `name` (see `shipped_names`)."""
+    if name not in shipped_names():
+        raise MissionError(f"unknown case {name!r}; known cases: {', '.join(shipped_names())}")
+    return loads_mission(
+        (importlib.resources.files("jaxtether") / "missions" / f"{name}.toml").read_text()
+    )
+
+
 def load_mission(path) -> Mission:
     """Parse and validate a mission file."""
     path = pathlib.Path(path)
@@ -563,7 +592,7 @@ def resolve_mission(reference: str, relative_to=None) -> Mission:
 
     `reference` is a path to a mission file, relative to the directory of the config file
     `relative_to` (or to the working directory when `relative_to` is None), or the name of
-    a shipped case (`"fig2a"`, see `jaxtether.cases.names()`). A path is tried first, so a
+    a shipped case (`"fig2a"`, see `shipped_names()`). A path is tried first, so a
     user's own `fig2a.toml` beside the config wins over the shipped case of that name.
     """
     if not isinstance(reference, str) or not reference:
@@ -575,13 +604,11 @@ def resolve_mission(reference: str, relative_to=None) -> Mission:
     path = base / reference
     if path.is_file():
         return load_mission(path)
-    from .. import cases
-
-    if reference in cases.names():
-        return cases.mission(reference)
+    if reference in shipped_names():
+        return shipped_mission(reference)
     raise MissionError(
         f"mission = {reference!r}: no file {path} and no shipped case of that name "
-        f"(shipped cases: {', '.join(cases.names())})"
+        f"(shipped cases: {', '.join(shipped_names())})"
     )
 
 

@@ -2,53 +2,42 @@
 
 import json
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..simulate import SimulationResult
+from .columns import TIME, columns
 
-_CSV_MODES = 3  # the column scheme of the paper cases carries B1..B3 and A1..A3
-
-
-def _columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    columns = {
-        "t_s": result.time,
-        "orbits": result.orbits,
-        "length_m": result.length,
-        "pitch_deg": result.pitch_deg,
-        "roll_deg": result.roll_deg,
-        "strain": result.strain,
-    }
-    shown = min(_CSV_MODES, result.num_modes)
-    for n in range(shown):
-        columns[f"B{n + 1}_m"] = result.in_plane[:, n]
-    for n in range(shown):
-        columns[f"A{n + 1}_m"] = result.out_of_plane[:, n]
-    columns["tension_a_N"] = result.tension_shuttle
-    columns["tension_b_N"] = result.tension_subsatellite
-    return {name: np.asarray(values) for name, values in columns.items()}
+if TYPE_CHECKING:
+    from ..result import SimulationResult
 
 
-def write_csv(result: SimulationResult, path) -> pathlib.Path:
-    """Write one row per saved time with the columns
-    `t_s,orbits,length_m,pitch_deg,roll_deg,strain,B1_m..B3_m,A1_m..A3_m,tension_a_N,
-    tension_b_N` (fewer mode columns when N < 3). Units are in the names: s, m, deg, N.
+def write_csv(result: "SimulationResult", path) -> pathlib.Path:
+    """Write one row per saved time, one column per series of `jaxtether.io.columns`:
+    `t_s,orbits,length_m,pitch_deg,roll_deg,strain,B1_m..BN_m,A1_m..AN_m,
+    tension_shuttle_N,tension_subsatellite_N,jacobi_J`. Units are in the names.
     """
     path = pathlib.Path(path)
-    columns = _columns(result)
-    table = np.column_stack(list(columns.values()))
-    np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    table = {name: np.asarray(values) for name, values in columns(result).items()}
+    np.savetxt(
+        path,
+        np.column_stack(list(table.values())),
+        delimiter=",",
+        header=",".join(table),
+        comments="",
+        fmt="%.10g",
+    )
     return path
 
 
-def extrema(result: SimulationResult, series: np.ndarray) -> dict[str, float]:
-    """The largest |value| of `series` with its sign, time (s) and orbits."""
+def extrema(result: "SimulationResult", series: np.ndarray) -> dict[str, float]:
+    """The largest |value| of `series` with its sign, time (`t_s`, s) and orbits."""
     values = np.asarray(series)
     index = int(np.argmax(np.abs(values)))
     return {
         "abs_value": float(abs(values[index])),
         "value": float(values[index]),
-        "time_s": float(result.time[index]),
+        TIME: float(result.time[index]),
         "orbits": float(result.orbits[index]),
     }
 

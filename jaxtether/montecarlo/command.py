@@ -3,6 +3,8 @@
 import argparse
 import sys
 
+from .. import runtime
+
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """Add the Monte Carlo arguments to `parser` (a new one if `None`).
@@ -46,7 +48,10 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 
 def run(arguments) -> int:
-    """Run the study described by parsed `arguments`; returns the exit status."""
+    """Run the study described by parsed `arguments`; returns the exit status.
+
+    The caller sets up the process first (`jaxtether.runtime.configure`).
+    """
     from .config import load_config
     from .report import write_report
     from .study import run_montecarlo
@@ -56,11 +61,6 @@ def run(arguments) -> int:
     except (OSError, ValueError) as error:
         print(f"{arguments.config}: {error}", file=sys.stderr)
         return 2
-    if not getattr(arguments, "no_cache", False):
-        from ..cli import enable_compilation_cache, errors_as_nan
-
-        errors_as_nan()
-        enable_compilation_cache()
     summary = run_montecarlo(
         config,
         arguments.out,
@@ -88,7 +88,9 @@ def run(arguments) -> int:
 
 def main(argv=None) -> int:
     """`jaxtether montecarlo CONFIG --out DIR [...]`."""
-    return run(build_parser().parse_args(argv))
+    arguments = build_parser().parse_args(argv)
+    runtime.configure(cache=not arguments.no_cache)
+    return run(arguments)
 
 
 if __name__ == "__main__":

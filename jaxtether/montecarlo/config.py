@@ -1,48 +1,77 @@
 """The description of a Monte Carlo study: from Python or from a TOML file.
 
-A TOML config (read with `tomllib`) has a `[study]` table, one `[uncertain.NAME]` table per
-uncertain input and an optional `[statistics]` table; `docs/montecarlo.md` gives the
-format and `experiments/montecarlo_fig2a.toml` an example.
+A study names its mission (the nominal system, orbit, law, forces, initial state and
+simulation options; docs/missions.md) and adds what the job needs: the uncertain inputs
+and how to run them. A TOML config (read with `tomllib`) has a top-level
+`mission = "PATH"` (relative to the config file, or the name of a shipped case), a
+`[study]` table, one `[uncertain.NAME]` table per uncertain input and an optional
+`[statistics]` table; `docs/montecarlo.md` gives the format and
+`experiments/montecarlo_fig2a.toml` an example.
 """
 
 import dataclasses
 import hashlib
 import json
-import math
 import pathlib
 import tomllib
 from collections.abc import Mapping
 
 import diffrax
 
-from .. import cases
+from ..io.mission import (
+    Mission,
+    MissionError,
+    dumps_mission,
+    resolve_mission,
+    with_num_modes,
+    with_overrides,
+)
 from .distributions import AbstractDistribution, from_config
 from .sampling import check_uncertainties
 
 SOLVERS = {"dopri8": diffrax.Dopri8, "tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5}
+"""Solver names of `[study] solver`, to diffrax's solver classes."""
 
 # Exceedance thresholds used when the config gives none, one list per summary column.
 DEFAULT_THRESHOLDS = {
     "peak_pitch_deg": [20.0, 25.0, 30.0],
-    "peak_in_plane_1_m": [50.0, 100.0, 150.0],
+    "peak_B1_m": [50.0, 100.0, 150.0],
 }
 
+DEFAULT_TRACE_POINTS = 121
+"""Trace points per run when the config gives none (fewer if the mission saves fewer)."""
 
-def _case_names() -> list[str]:
-    # jaxtether.cases lists shipped missions with names() (older versions: a CASES dict).
-    if hasattr(cases, "names"):
-        return cases.names()
-    return sorted(cases.CASES)
+# Keys of the earlier config format, with the key that replaces each: an old config
+# fails with a message that names the new key.
+_MOVED_TOP_LEVEL = (
+    'name the mission at the top of the config: mission = "fig2a" (a shipped case) or '
+    'mission = "PATH" (a mission file, relative to the config file)'
+)
+_MOVED_STUDY_KEYS = {
+    "case": _MOVED_TOP_LEVEL,
+    "orbits": "set simulation.orbits (or simulation.duration_s) in the mission file",
+    "rtol": "set simulation.rtol in the mission file",
+    "atol": "set simulation.atol in the mission file",
+    "max_steps": "set simulation.max_steps in the mission file",
+    "drag": "give the mission file an [atmosphere] section with a model other than 'none'",
+}
 
 
 @dataclasses.dataclass(frozen=True)
 class MonteCarloConfig:
-    """A study: which case, which inputs are uncertain, how many runs, how to batch.
+    """A study: which mission, which inputs are uncertain, how many runs, how to batch.
 
     **Fields:**
 
-    - `case`: name in `jaxtether.cases.CASES` (e.g. `"fig2a"`); `num_modes`: $N$.
-    - `orbits`: duration in orbital periods (`None`: the case's own).
+    - `mission`: the nominal mission, a `jaxtether.io.Mission` or a reference to one (a
+      mission file's path, relative to the working directory, or a shipped case name
+      such as `"fig2a"`; see `jaxtether.io.resolve_mission`). Its system, orbit, law,
+      forces (drag), initial state and `[simulation]` options (duration, `num_saves`,
+      `equations`, `rtol`, `atol`, `max_steps`) are those that the uncertain inputs
+      perturb.
+    - `num_modes`: $N$ if given, replacing the mission's `system.num_modes` (initial
+      amplitudes truncated or padded with zeros); `num_saves`: likewise for
+      `simulation.num_saves` (summaries are taken over the saved points).
     - `num_runs`, `seed`: the study; `seed` fixes every draw (`sampling.py`).
     - `uncertainties`: mapping input name -> distribution (`sampling.known_parameters`).
     - `batch_size`: runs integrated together by one `jax.vmap` (the compiled shape, and
@@ -51,50 +80,34 @@ class MonteCarloConfig:
       differently from one of 64), so it is part of the study's identity.
     - `chunk_size`: runs per stored chunk (progress, resume and Dask-task unit), a
       multiple of `batch_size`; results are bitwise the same for any chunk size.
-    - `num_saves`: saved points per run (summaries are taken over them);
-      `trace_points`: points of the pitch/$B_1$ traces kept for every run (fan chart);
+    - `trace_points`: points of the pitch/$B_1$ traces kept for every run (fan chart;
+      default 121, or `num_saves` if fewer);
       `series_runs`: the first `series_runs` runs also keep their full saved series.
-    - `rtol`, `atol`, `max_steps`: solver options (`jaxtether.simulate.solve`);
-      `solver`: `"dopri8"` (the project's default), `"tsit5"` or `"dopri5"` (diffrax).
-    - `drag`: add `AerodynamicDrag` over a `ScaledAtmosphere` of the standard
-      piecewise-exponential atmosphere (`jaxtether.atmosphere`).
+    - `solver`: `"dopri8"` (the project's default), `"tsit5"` or `"dopri5"` (diffrax).
     - `thresholds`: summary column -> exceedance thresholds for the statistics.
     """
 
-    case: str = "fig2a"
-    num_modes: int = 2
-    orbits: float | None = None
+    mission: Mission | str = "fig2a"
+    num_modes: int | None = None
     num_runs: int = 100
     seed: int = 0
     uncertainties: Mapping[str, AbstractDistribution] = dataclasses.field(default_factory=dict)
     batch_size: int = 16
     chunk_size: int = 64
-    num_saves: int = 241
-    trace_points: int = 121
+    num_saves: int | None = None
+    trace_points: int | None = None
     series_runs: int = 0
-    rtol: float = 1e-8
-    atol: float = 1e-8
-    max_steps: int = 400_000
     solver: str = "dopri8"
-    drag: bool = False
     thresholds: Mapping[str, list[float]] = dataclasses.field(
         default_factory=lambda: dict(DEFAULT_THRESHOLDS)
     )
 
     def __post_init__(self):
-        if self.case not in _case_names():
-            raise ValueError(
-                f"case = {self.case!r} is not a known case; use one of {_case_names()}."
-            )
-        for name in (
-            "num_modes",
-            "num_runs",
-            "seed",
-            "batch_size",
-            "chunk_size",
-            "num_saves",
-            "max_steps",
-        ):
+        for name in ("num_modes", "num_saves", "trace_points"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ValueError(f"{name} = {value!r}; give a whole number.")
+        for name in ("num_runs", "seed", "batch_size", "chunk_size", "series_runs"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{name} = {value!r}; give a whole number.")
@@ -105,10 +118,23 @@ class MonteCarloConfig:
             ("batch_size", 1),
             ("chunk_size", 1),
             ("num_saves", 2),
-            ("max_steps", 1),
         ):
-            if getattr(self, name) < least:
-                raise ValueError(f"{name} = {getattr(self, name)}; it must be >= {least}.")
+            value = getattr(self, name)
+            if value is not None and value < least:
+                raise ValueError(f"{name} = {value}; it must be >= {least}.")
+        # The nominal mission, with the study's overrides: from here on a Mission.
+        mission = self.mission
+        if not isinstance(mission, Mission):
+            mission = resolve_mission(mission)
+        if self.num_modes is not None and self.num_modes != mission.system.num_modes:
+            mission = with_num_modes(mission, self.num_modes)
+        if self.num_saves is not None and self.num_saves != mission.simulation["num_saves"]:
+            mission = with_overrides(mission, {"simulation.num_saves": self.num_saves})
+        object.__setattr__(self, "mission", mission)
+        object.__setattr__(self, "num_modes", mission.system.num_modes)
+        object.__setattr__(self, "num_saves", mission.simulation["num_saves"])
+        if self.trace_points is None:
+            object.__setattr__(self, "trace_points", min(DEFAULT_TRACE_POINTS, self.num_saves))
         if self.chunk_size % self.batch_size:
             raise ValueError(
                 f"chunk_size = {self.chunk_size} is not a multiple of batch_size = "
@@ -123,14 +149,15 @@ class MonteCarloConfig:
             raise ValueError(
                 f"series_runs = {self.series_runs}; give 0 <= series_runs <= num_runs."
             )
-        if self.orbits is not None and not (math.isfinite(self.orbits) and self.orbits > 0):
-            raise ValueError(f"orbits = {self.orbits}; give a positive number of orbits.")
-        for name in ("rtol", "atol"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} = {getattr(self, name)}; give a tolerance > 0.")
         if self.solver not in SOLVERS:
-            raise ValueError(f"solver = {self.solver!r}; use one of {sorted(SOLVERS)}.")
-        check_uncertainties(self.uncertainties, self.num_modes, self.drag)
+            raise ValueError(f"solver = {self.solver!r}; use one of {', '.join(SOLVERS)}.")
+        check_uncertainties(self.uncertainties, self.num_modes, self.has_drag)
+        if "rate_bias" in self.uncertainties and not hasattr(self.nominal.law, "rate"):
+            raise ValueError(
+                f"uncertain parameter 'rate_bias': the mission's law "
+                f"({type(self.nominal.law).__name__}) has no rate to bias; drop the input "
+                "or give the mission a uniform, exponential or combination law."
+            )
         for column, values in self.thresholds.items():
             if not isinstance(values, (list, tuple)) or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in values
@@ -140,17 +167,34 @@ class MonteCarloConfig:
                 )
 
     @property
+    def nominal(self) -> Mission:
+        """The nominal mission (with the study's `num_modes` and `num_saves`)."""
+        assert isinstance(self.mission, Mission)  # resolved in __post_init__
+        return self.mission
+
+    @property
+    def has_drag(self) -> bool:
+        """Whether the mission has aerodynamic drag (an `[atmosphere]` model)."""
+        return bool(self.nominal.forces)
+
+    @property
     def num_chunks(self) -> int:
         return -(-self.num_runs // self.chunk_size)
 
-    def case_object(self) -> cases.Case:
-        if hasattr(cases, "case"):
-            return cases.case(self.case, self.num_modes)
-        return cases.CASES[self.case](num_modes=self.num_modes)
+    @property
+    def duration_s(self) -> float:
+        """The duration of every run (s): the mission's `orbits` or `duration_s`."""
+        simulation = self.nominal.simulation
+        if "orbits" in simulation:
+            return float(simulation["orbits"]) * float(self.nominal.orbit.period)
+        return float(simulation["duration_s"])
 
     @property
-    def duration_orbits(self) -> float:
-        return float(self.case_object().orbits if self.orbits is None else self.orbits)
+    def title(self) -> str:
+        """A short name of the study for plots."""
+        output = self.nominal.output
+        name = output["title"] or output["name"]
+        return f"{name}, N = {self.num_modes}, {self.num_runs} runs, seed {self.seed}"
 
     def fingerprint(self, include_chunking: bool = True) -> str:
         """SHA-256 of everything that fixes the results (chunking optional)."""
@@ -162,12 +206,14 @@ class MonteCarloConfig:
         return hashlib.sha256(text.encode()).hexdigest()
 
     def to_dict(self) -> dict:
-        """A JSON-able form (distributions written as their `describe()` and fields)."""
+        """A JSON-able form: the mission as its normalised TOML text (defaults written
+        out), distributions as their `repr`."""
         data = {
             field.name: getattr(self, field.name)
             for field in dataclasses.fields(self)
-            if field.name != "uncertainties"
+            if field.name not in ("uncertainties", "mission")
         }
+        data["mission"] = dumps_mission(self.nominal)
         data["thresholds"] = {k: list(v) for k, v in self.thresholds.items()}
         data["uncertainties"] = {
             name: repr(self.uncertainties[name]) for name in sorted(self.uncertainties)
@@ -178,25 +224,38 @@ class MonteCarloConfig:
 _STUDY_KEYS = {
     field.name
     for field in dataclasses.fields(MonteCarloConfig)
-    if field.name not in ("uncertainties", "thresholds")
+    if field.name not in ("mission", "uncertainties", "thresholds")
 }
 
 
-def config_from_dict(data: Mapping) -> MonteCarloConfig:
-    """Build a `MonteCarloConfig` from parsed TOML (tables `study`, `uncertain`,
-    `statistics`); every error names the entry."""
-    unknown_tables = set(data) - {"study", "uncertain", "statistics"}
+def config_from_dict(data: Mapping, relative_to=None) -> MonteCarloConfig:
+    """Build a `MonteCarloConfig` from parsed TOML (top-level `mission`, tables `study`,
+    `uncertain`, `statistics`); every error names the entry.
+
+    `relative_to`: the config file's path, against whose directory a mission path is
+    resolved (default: the working directory).
+    """
+    unknown_tables = set(data) - {"mission", "study", "uncertain", "statistics"}
     if unknown_tables:
         raise ValueError(
-            f"unknown table(s) {sorted(unknown_tables)}; a config has [study], "
-            "[uncertain.NAME] and [statistics]."
+            f"unknown table(s) or key(s) {sorted(unknown_tables)}; a config has mission = "
+            '"..." at the top, [study], [uncertain.NAME] and [statistics].'
         )
     study = dict(data.get("study", {}))
+    for key, instead in _MOVED_STUDY_KEYS.items():
+        if key in study:
+            raise ValueError(f"study.{key} is no longer a study key: {instead}.")
     unknown = set(study) - _STUDY_KEYS
     if unknown:
         raise ValueError(
             f"unknown key(s) {sorted(unknown)} in [study]; known: {sorted(_STUDY_KEYS)}."
         )
+    if "mission" not in data:
+        raise ValueError(f"mission: missing; {_MOVED_TOP_LEVEL}.")
+    mission = data["mission"]
+    if not isinstance(mission, str):
+        raise ValueError(f"mission = {mission!r}: give a string; {_MOVED_TOP_LEVEL}.")
+    resolved = resolve_mission(mission, relative_to=relative_to)
     uncertainties = {
         name: from_config(name, table) for name, table in data.get("uncertain", {}).items()
     }
@@ -204,10 +263,20 @@ def config_from_dict(data: Mapping) -> MonteCarloConfig:
     thresholds = statistics.pop("thresholds", DEFAULT_THRESHOLDS)
     if statistics:
         raise ValueError(f"unknown key(s) {sorted(statistics)} in [statistics]; known: thresholds.")
-    return MonteCarloConfig(uncertainties=uncertainties, thresholds=dict(thresholds), **study)
+    return MonteCarloConfig(
+        mission=resolved, uncertainties=uncertainties, thresholds=dict(thresholds), **study
+    )
 
 
 def load_config(path: str | pathlib.Path) -> MonteCarloConfig:
-    """Read a TOML config file (see `config_from_dict`)."""
+    """Read a TOML config file (see `config_from_dict`); its `mission` path is relative
+    to the config file. Errors in the mission file say so (`MissionError`)."""
     with open(path, "rb") as file:
-        return config_from_dict(tomllib.load(file))
+        try:
+            data = tomllib.load(file)
+        except tomllib.TOMLDecodeError as error:
+            raise ValueError(f"not valid TOML: {error}") from error
+    try:
+        return config_from_dict(data, relative_to=path)
+    except MissionError as error:
+        raise MissionError(f"mission {data.get('mission')!r}: {error}") from error

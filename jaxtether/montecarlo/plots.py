@@ -24,7 +24,7 @@ def fan_chart(summary: pd.DataFrame, traces: pd.DataFrame, path: str | pathlib.P
     figure, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for axis, column, label in (
         (axes[0], "pitch_deg", "pitch (deg)"),
-        (axes[1], "in_plane_1_m", "$B_1$ (m)"),
+        (axes[1], "B1_m", "$B_1$ (m)"),
     ):
         orbits, bands = fan_bands(traces, runs, column)
         axis.fill_between(orbits, bands[0], bands[4], alpha=0.25, color="C0", label="5-95 %")
@@ -46,7 +46,7 @@ def histograms(summary: pd.DataFrame, path: str | pathlib.Path, title=""):
     good = summary[summary["succeeded"]]
     columns = (
         ("peak_pitch_deg", "peak |pitch| (deg)"),
-        ("peak_in_plane_1_m", "peak |$B_1$| (m)"),
+        ("peak_B1_m", "peak |$B_1$| (m)"),
         ("min_tension_N", "minimum tension (N)"),
         ("final_pitch_deg", "final pitch (deg)"),
     )

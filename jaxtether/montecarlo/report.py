@@ -29,7 +29,7 @@ def write_report(config: MonteCarloConfig, out) -> dict:
         "exceedance": exceedance.to_dict(orient="records"),
     }
     (out / "statistics.json").write_text(json.dumps(statistics, indent=2, default=float))
-    title = f"{config.case}, N = {config.num_modes}, {config.num_runs} runs, seed {config.seed}"
+    title = config.title
     if summary["succeeded"].any():
         fan_chart(summary, store.read_traces(), out / "fan_chart.png", title=title)
         histograms(summary, out / "histograms.png", title=title)

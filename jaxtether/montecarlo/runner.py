@@ -21,18 +21,51 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pandas as pd
+from jaxtyping import Array
 
-from ..models.modal import ModalModel
-from ..simulate import SimulationResult, solve
+from ..io.columns import column_names, columns, in_plane_column
+from ..models.modal import LinearisedModel, ModalModel
+from ..result import SimulationResult
+from ..simulate import solve
 from ..state import TetherState
 from .config import SOLVERS, MonteCarloConfig
 from .sampling import apply_inputs, sample
 from .statistics import SUMMARY_COLUMNS
 
-# Integer result codes of diffrax's RESULTS, to readable names; -1 marks a run whose
-# compiled call raised (an equinox runtime check), recorded rather than dropped.
-_RESULT_NAMES = {int(item._value): name for name, item in diffrax.RESULTS._name_to_item.items()}
+# The names of diffrax's RESULTS items (those of diffrax, optimistix and lineax, which
+# diffrax's RESULTS extends), looked up by the public attribute access; an item's integer
+# code is its one pytree leaf (an equinox Enumeration item is a Module). -1 marks a run
+# whose compiled call raised (an equinox runtime check), recorded rather than dropped.
+_RESULT_CANDIDATES = (
+    "successful",
+    "max_steps_reached",
+    "dt_min_reached",
+    "event_occurred",
+    "max_steps_rejected",
+    "internal_error",
+    "nonlinear_max_steps_reached",
+    "nonlinear_divergence",
+    "nonfinite",
+    "singular",
+    "breakdown",
+    "stagnation",
+    "conlim",
+    "nonfinite_input",
+)
 EXCEPTION_CODE = -1
+
+
+def result_code(result: diffrax.RESULTS) -> Array:
+    """The integer code of a diffrax `RESULTS` item (works on traced items too)."""
+    (code,) = jax.tree_util.tree_leaves(result)
+    return code
+
+
+_RESULT_NAMES = {}
+for _name in _RESULT_CANDIDATES:
+    _item = getattr(diffrax.RESULTS, _name, None)
+    if _item is not None:
+        _RESULT_NAMES.setdefault(int(result_code(_item)), _name)
 
 
 def result_name(code: int) -> str:
@@ -42,22 +75,40 @@ def result_name(code: int) -> str:
     return _RESULT_NAMES.get(int(code), f"unknown({code})")
 
 
-def nominal_model(config: MonteCarloConfig) -> tuple[ModalModel, TetherState, float]:
-    """The study's nominal model, initial state and duration (s)."""
-    case = config.case_object()
-    forces = ()
-    if config.drag:
-        from ..atmosphere import PiecewiseExponentialAtmosphere, ScaledAtmosphere
-        from ..models.modal.drag import AerodynamicDrag
+def nominal_model(
+    config: MonteCarloConfig,
+) -> tuple[ModalModel | LinearisedModel, TetherState, float]:
+    """The study's nominal model, initial state and duration (s), from its mission.
 
-        # The density factor sits on a ScaledAtmosphere so that it is an array field
-        # that apply_inputs can replace per run (nominal 1).
-        forces = (
-            AerodynamicDrag(ScaledAtmosphere(PiecewiseExponentialAtmosphere.standard(), 1.0)),
-        )
-    model = ModalModel(case.system, case.orbit, case.law, forces)
-    duration = config.duration_orbits * float(case.orbit.period)
-    return model, case.initial_state, duration
+    The mission's system, orbit, law and forces make a `ModalModel` (a `LinearisedModel`
+    about zero pitch for `equations = "linearised"`, as `jaxtether run` does). When the
+    density scale is uncertain, the drag's atmosphere goes under a `ScaledAtmosphere`
+    (nominal factor: the mission's `density_scale`, 1 by default), so that the factor is
+    an array field that `apply_inputs` can replace per run.
+    """
+    mission = config.nominal
+    forces = tuple(mission.forces)
+    if "density_scale" in config.uncertainties:
+        from ..atmosphere import ScaledAtmosphere
+
+        drag = forces[0]
+        if not isinstance(drag.atmosphere, ScaledAtmosphere):
+            drag = eqx.tree_at(lambda d: d.atmosphere, drag, ScaledAtmosphere(drag.atmosphere, 1.0))
+        forces = (drag, *forces[1:])
+    model = ModalModel(mission.system, mission.orbit, mission.law, forces)
+    if mission.simulation["equations"] == "linearised":
+        model = LinearisedModel(model, 0.0)
+    return model, mission.initial_state, config.duration_s
+
+
+def pitch_offset(config: MonteCarloConfig) -> float:
+    """The pitch (rad) that the mission adds to its `pitch_deg`: the drag equilibrium
+    of `initial_state.start_at_reference`, else 0."""
+    mission = config.nominal
+    if not mission.table["initial_state"]["start_at_reference"]:
+        return 0.0
+    given = np.deg2rad(mission.table["initial_state"]["pitch_deg"])
+    return float(mission.initial_state.pitch) - float(given)
 
 
 def trace_indices(config: MonteCarloConfig) -> tuple[int, ...]:
@@ -86,16 +137,16 @@ def _summarise(result: SimulationResult, traces: tuple[int, ...]):
     last_orbit = result.orbits >= result.orbits[-1] - 1.0
     nan = jnp.asarray(jnp.nan)
     summary = {
-        "result_code": result.result._value,
+        "result_code": result_code(result.result),
         "num_steps": result.num_steps,
         "peak_pitch_deg": peak(result.pitch_deg),
         "peak_roll_deg": peak(result.roll_deg),
-        "peak_in_plane_1_m": peak(in_plane_1),
-        "peak_out_of_plane_1_m": peak(out_of_plane_1),
+        "peak_B1_m": peak(in_plane_1),
+        "peak_A1_m": peak(out_of_plane_1),
         "min_tension_N": min_tension,
         "final_pitch_deg": jnp.where(ok, result.pitch_deg[-1], nan),
         "final_roll_deg": jnp.where(ok, result.roll_deg[-1], nan),
-        "final_in_plane_1_m": jnp.where(ok, in_plane_1[-1], nan),
+        "final_B1_m": jnp.where(ok, in_plane_1[-1], nan),
         # The libration left at the end: the largest |pitch| over the last orbit.
         "last_orbit_peak_pitch_deg": jnp.where(
             ok, jnp.max(jnp.where(last_orbit, jnp.abs(result.pitch_deg), 0.0)), nan
@@ -106,22 +157,19 @@ def _summarise(result: SimulationResult, traces: tuple[int, ...]):
     trace = {
         "orbits": result.orbits[index],
         "pitch_deg": result.pitch_deg[index],
-        "in_plane_1_m": in_plane_1[index],
+        in_plane_column(1): in_plane_1[index],
     }
-    series = {
-        "orbits": result.orbits,
-        "length_m": result.length,
-        "coordinates": q,
-        "tension_shuttle_N": result.tension_shuttle,
-        "tension_subsatellite_N": result.tension_subsatellite,
-    }
+    # The full series under the names of every other table (jaxtether.io.columns).
+    series = columns(result)
     return summary, trace, series
 
 
 @eqx.filter_jit
-def _run_batch(model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces):
+def _run_batch(
+    model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces, offset
+):
     def one(run_inputs):
-        run_model, run_state = apply_inputs(model, state, run_inputs)
+        run_model, run_state = apply_inputs(model, state, run_inputs, pitch_offset=offset)
         result = solve(
             run_model,
             run_state,
@@ -198,18 +246,13 @@ def _frames(config, runs, inputs, summary, trace, series):
     if keep.any():
         kept = np.flatnonzero(keep)
         saves = config.num_saves
-        coordinates = np.asarray(series["coordinates"])[kept]
-        names = ["pitch_rad", "roll_rad", "strain"]
-        names += [f"out_of_plane_{n}_m" for n in range(1, config.num_modes + 1)]
-        names += [f"in_plane_{n}_m" for n in range(1, config.num_modes + 1)]
         data = {
             "run": np.repeat(runs[kept], saves).astype(np.int64),
             "point": np.tile(np.arange(saves), len(kept)).astype(np.int64),
         }
-        for name in ("orbits", "length_m", "tension_shuttle_N", "tension_subsatellite_N"):
+        # In the order of every other table (a pytree of dicts comes back key-sorted).
+        for name in column_names(config.num_modes):
             data[name] = np.asarray(series[name])[kept].reshape(-1)
-        for column, name in enumerate(names):
-            data[name] = coordinates[:, :, column].reshape(-1)
         series_frame = pd.DataFrame(data)
     return summary_frame, trace_frame, series_frame
 
@@ -226,7 +269,8 @@ def _exception_frames(config, runs, inputs, error):
     }
     points = config.trace_points
     trace = {
-        name: np.full((count, points), np.nan) for name in ("orbits", "pitch_deg", "in_plane_1_m")
+        name: np.full((count, points), np.nan)
+        for name in ("orbits", "pitch_deg", in_plane_column(1))
     }
     frames = _frames(config, runs, inputs, summary, trace, {})
     frames[0]["error"] = str(error).splitlines()[0][:500] if str(error) else type(error).__name__
@@ -264,19 +308,21 @@ def simulate_runs(
     padded = np.concatenate([runs, np.full(batch_size - len(runs), runs[-1])])
     inputs = sample(config.uncertainties, config.seed, padded)
     model, state, duration = nominal_model(config)
+    simulation = config.nominal.simulation
     static = dict(
         num_saves=config.num_saves,
-        max_steps=config.max_steps,
+        max_steps=simulation["max_steps"],
         solver=SOLVERS[config.solver](),
         traces=trace_indices(config),
+        offset=pitch_offset(config),
     )
     arguments = (
         model,
         state,
         inputs,
         jnp.asarray(duration),
-        jnp.asarray(config.rtol),
-        jnp.asarray(config.atol),
+        jnp.asarray(simulation["rtol"]),
+        jnp.asarray(simulation["atol"]),
     )
     try:
         if mesh is not None and batch_size % mesh.size == 0:

@@ -11,12 +11,12 @@ PERCENTILES = (1, 5, 25, 50, 75, 95, 99)
 SUMMARY_COLUMNS = (
     "peak_pitch_deg",
     "peak_roll_deg",
-    "peak_in_plane_1_m",
-    "peak_out_of_plane_1_m",
+    "peak_B1_m",
+    "peak_A1_m",
     "min_tension_N",
     "final_pitch_deg",
     "final_roll_deg",
-    "final_in_plane_1_m",
+    "final_B1_m",
     "last_orbit_peak_pitch_deg",
     "num_steps",
 )

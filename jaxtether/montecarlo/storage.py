@@ -110,7 +110,7 @@ class ResultStore:
         return frame.sort_values("run", kind="stable").reset_index(drop=True)
 
     def read_traces(self) -> pd.DataFrame:
-        """Long table: run, orbits, pitch_deg, in_plane_1_m at the trace points."""
+        """Long table: run, point, orbits, pitch_deg, B1_m at the trace points."""
         frame = self._read_all("traces")
         if frame.empty:
             return frame

@@ -16,7 +16,7 @@ from jaxtyping import Array, Float, Int
 
 from ...deployment import AbstractDeploymentLaw
 from ...orbit import KeplerOrbit
-from ...simulate import SimulationError, SimulationResult
+from ...result import SimulationError, SimulationResult
 from ...state import TetherState
 from ...system import TetherSystem
 from . import reel

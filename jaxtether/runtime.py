@@ -1,0 +1,69 @@
+"""Process set-up shared by every command: equinox's error mode and JAX's compilation cache.
+
+Every command line (`jaxtether reproduce`, `run`, `montecarlo`, `optimise`) calls
+`configure` once, first thing, before it imports the simulation stack: so this module
+imports neither equinox nor anything that does at import time.
+
+**Error mode.** Compiled code that holds a host callback is never written to JAX's
+persistent cache, and equinox's runtime checks (`equinox.error_if`, used by diffrax) are
+such callbacks unless equinox's public environment variable `EQX_ON_ERROR` is `"nan"`:
+then a failed check returns NaN instead of raising. Equinox reads the variable once, when
+it is first imported, so it has to be set before that. Nothing is lost: `simulate` turns
+a failed or non-finite solve into a readable `SimulationError`, and a Monte Carlo run
+with NaN is recorded as failed.
+"""
+
+import os
+import pathlib
+import sys
+
+CACHE_ENVIRONMENT_VARIABLE = "JAXTETHER_CACHE_DIR"
+
+
+def default_cache_directory() -> pathlib.Path:
+    """`$JAXTETHER_CACHE_DIR`, else `$XDG_CACHE_HOME/jaxtether/jax` (`~/.cache/jaxtether/jax`)."""
+    directory = os.environ.get(CACHE_ENVIRONMENT_VARIABLE)
+    if directory is None:
+        base = os.environ.get("XDG_CACHE_HOME", os.path.join(os.path.expanduser("~"), ".cache"))
+        directory = os.path.join(base, "jaxtether", "jax")
+    return pathlib.Path(directory)
+
+
+def errors_as_nan() -> bool:
+    """Ask equinox to return NaN from failed runtime checks (`EQX_ON_ERROR=nan`).
+
+    **Returns:** whether the mode is in effect: `False` when equinox was already imported
+    in this process with another mode (a Python session that calls a command's `main`
+    after using the package); then equinox keeps the mode it read, the results are the
+    same, and only the solves with runtime checks miss the persistent cache.
+    """
+    if "equinox" in sys.modules:
+        return os.environ.get("EQX_ON_ERROR") == "nan"
+    os.environ["EQX_ON_ERROR"] = "nan"
+    return True
+
+
+def enable_compilation_cache(directory: str | os.PathLike | None = None) -> pathlib.Path:
+    """Turn on JAX's persistent compilation cache, so a second run skips the compile.
+
+    The directory is `directory`, else `default_cache_directory()`.
+    """
+    import jax
+
+    path = default_cache_directory() if directory is None else pathlib.Path(directory)
+    path.mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    # Cache every compilation: the solve's compile is seconds, the lookup milliseconds.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    return path
+
+
+def configure(cache: bool = True, directory: str | os.PathLike | None = None) -> None:
+    """The set-up of a command: with `cache`, the NaN error mode and the persistent cache.
+
+    `cache=False` (`--no-cache`) leaves both as they are: equinox raises from runtime
+    checks and nothing is read from or written to the cache.
+    """
+    if cache:
+        errors_as_nan()
+        enable_compilation_cache(directory)
