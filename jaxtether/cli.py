@@ -182,7 +182,7 @@ def main(argv=None) -> int:
         "--saves",
         type=int,
         default=None,
-        help="saved time points, ends included (default: the case's, 1201)",
+        help="saved time points, ends included (default: the case's)",
     )
     run = commands.add_parser(
         "run",

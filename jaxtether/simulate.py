@@ -7,6 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .defaults import DEFAULT_ATOL as DEFAULT_ATOL
+from .defaults import DEFAULT_MAX_STEPS as DEFAULT_MAX_STEPS
+from .defaults import DEFAULT_NUM_SAVES
+from .defaults import DEFAULT_RTOL as DEFAULT_RTOL
 from .deployment import AbstractDeploymentLaw
 from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
@@ -14,12 +18,6 @@ from .result import SimulationError as SimulationError
 from .result import SimulationResult as SimulationResult
 from .state import TetherState
 from .system import TetherSystem
-
-DEFAULT_RTOL = 1e-8
-"""Default relative tolerance, chosen in `benchmarks/` (docs/benchmarks.md)."""
-DEFAULT_ATOL = 1e-8
-"""Default absolute tolerance on the scaled state (rad; 1e-3 strain; m)."""
-DEFAULT_MAX_STEPS = 400_000
 
 
 def default_solver() -> diffrax.AbstractSolver:
@@ -36,7 +34,7 @@ def solve(
     initial_state: TetherState,
     duration: float | Array,
     *,
-    num_saves: int = 1000,
+    num_saves: int = DEFAULT_NUM_SAVES,
     solver: diffrax.AbstractSolver | None = None,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
@@ -260,7 +258,7 @@ def simulate(
     *,
     duration: float | None = None,
     orbits: float | None = None,
-    num_saves: int = 1000,
+    num_saves: int = DEFAULT_NUM_SAVES,
     forces: tuple[AbstractGeneralisedForce, ...] = (),
     solver: diffrax.AbstractSolver | None = None,
     rtol: float = DEFAULT_RTOL,

@@ -18,6 +18,7 @@ import numpy as np
 import tomli_w
 
 from ..constants import EARTH_EQUATORIAL_RADIUS
+from ..defaults import DEFAULT_ATOL, DEFAULT_MAX_STEPS, DEFAULT_RTOL, MISSION_NUM_SAVES
 from ..deployment import (
     ChebyshevRateLaw,
     CombinationLaw,
@@ -194,7 +195,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "orbits": Key(NUMBER, check=lambda n: 0 < n <= 1000, allowed="0 < orbits <= 1000"),
         "duration_s": Key(NUMBER, check=lambda d: 0 < d <= 1e8, allowed="0 < duration <= 1e8 s"),
         "num_saves": Key(
-            int, default=1201, check=lambda n: 2 <= n <= 1_000_000, allowed="2 .. 1000000"
+            int,
+            default=MISSION_NUM_SAVES,
+            check=lambda n: 2 <= n <= 1_000_000,
+            allowed="2 .. 1000000",
         ),
         "equations": Key(
             str,
@@ -203,13 +207,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
             allowed="nonlinear | linearised",
         ),
         "rtol": Key(
-            float, default=1e-8, check=lambda r: 1e-14 <= r <= 1e-2, allowed="1e-14 .. 1e-2"
+            float,
+            default=DEFAULT_RTOL,
+            check=lambda r: 1e-14 <= r <= 1e-2,
+            allowed="1e-14 .. 1e-2",
         ),
         "atol": Key(
-            float, default=1e-8, check=lambda r: 1e-14 <= r <= 1e-2, allowed="1e-14 .. 1e-2"
+            float,
+            default=DEFAULT_ATOL,
+            check=lambda r: 1e-14 <= r <= 1e-2,
+            allowed="1e-14 .. 1e-2",
         ),
         "max_steps": Key(
-            int, default=400_000, check=lambda n: 10 <= n <= 10**8, allowed="10 .. 1e8"
+            int, default=DEFAULT_MAX_STEPS, check=lambda n: 10 <= n <= 10**8, allowed="10 .. 1e8"
         ),
     },
     "output": {
