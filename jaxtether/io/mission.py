@@ -13,6 +13,7 @@ import math
 import pathlib
 import tomllib
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import tomli_w
@@ -42,7 +43,7 @@ class Key:
     kind: type | tuple[type, ...]
     required: bool = False
     default: object = None
-    check: Callable[[object], bool] | None = None
+    check: Callable[[Any], bool] | None = None
     allowed: str = ""
     doc: str = ""
 
