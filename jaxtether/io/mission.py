@@ -378,12 +378,21 @@ def validate(raw: dict) -> dict:
                 values[name] = key.default
         normalised[section] = values
     _check_consistency(normalised)
-    if "reel" in raw and normalised["law"]["type"] not in FEEDBACK_LAW_TYPES:
-        raise MissionError(
-            "reel: the [reel] section is read by feedback laws only (law.type = "
-            + " | ".join(FEEDBACK_LAW_TYPES)
-            + "); remove it or choose a feedback law"
-        )
+    if normalised["law"]["type"] not in FEEDBACK_LAW_TYPES:
+        # A normalised table holds [reel] with its defaults; a prescribed law ignores the
+        # reel, so only a [reel] that says something else is an error, and the section is
+        # left out, so that a normalised prescribed mission reads back the same.
+        defaults = {
+            name: key.default for name, key in SCHEMA["reel"].items() if key.default is not None
+        }
+        given = raw.get("reel", {})
+        if any(name not in defaults or defaults[name] != value for name, value in given.items()):
+            raise MissionError(
+                "reel: the [reel] section is read by feedback laws only (law.type = "
+                + " | ".join(FEEDBACK_LAW_TYPES)
+                + "); remove it or choose a feedback law"
+            )
+        normalised.pop("reel", None)
     return normalised
 
 
