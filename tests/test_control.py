@@ -98,6 +98,7 @@ def test_prescribed_law_keeps_its_state_and_tracking_reproduces_it():
 # -- tension control against an independent integration of the rigid reel ------------
 
 
+@pytest.mark.slow  # minutes of compile and integration; run with -m slow
 def test_tension_control_matches_the_rigid_reel_equation():
     # A heavy Shuttle, a nearly massless stiff tether and no modes: the modal model
     # reduces to a rigid dumbbell whose length obeys the reel equation (R2) with the
@@ -155,6 +156,7 @@ def test_tension_control_matches_the_rigid_reel_equation():
 # -- slack and saturations ------------------------------------------------------------
 
 
+@pytest.mark.slow  # runs to max_steps (the known stall); run with -m slow
 @pytest.mark.xfail(
     strict=True,
     reason="known failure: the solver stalls at t = 0 (max_steps) on this slack case; "
@@ -174,6 +176,7 @@ def test_slack_tether_is_a_state_not_a_crash():
     assert float(result.length[-1]) == pytest.approx(3e3, rel=1e-6)
 
 
+@pytest.mark.slow  # minutes of compile and integration; run with -m slow
 def test_saturations_are_respected():
     # A Rupp law far from its target asks for ~3 m/s^2 of reel acceleration; the limits
     # hold it at a_max and the speed relaxes onto v_max without passing it. Finite
@@ -193,6 +196,7 @@ def test_saturations_are_respected():
 # -- gradients of closed-loop objectives ---------------------------------------------
 
 
+@pytest.mark.slow  # minutes of compile and integration; run with -m slow
 def test_closed_loop_gradient_against_central_differences():
     # d(objective)/d(gains) by forward-mode differentiation through solve, against
     # central differences in float64 with h = 1e-4 of each gain at rtol 1e-11: the

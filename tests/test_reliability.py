@@ -189,10 +189,10 @@ def test_fingerprint_is_canonical():
 # -- 4. Monte Carlo resume verifies every chunk ---------------------------------------------
 
 MONTECARLO = """
+mission = "fig2a_short.toml"
+
 [study]
-case = "fig2a"
 num_modes = 0
-orbits = 0.01
 num_runs = 4
 seed = 1
 batch_size = 2
@@ -200,20 +200,27 @@ chunk_size = 2
 num_saves = 5
 trace_points = 3
 solver = "tsit5"
-max_steps = {max_steps}
 
-[uncertain.pitch]
+[uncertain.pitch_deg]
 distribution = "normal"
 mean = 0.0
-std = 0.01
+std = 0.5729577951308232
 """
 
 
-def _montecarlo(tmp_path, out, max_steps=4000):
+def _montecarlo(tmp_path, out, fail=False):
+    from jaxtether.io.mission import dumps_mission, resolve_mission, with_overrides
     from jaxtether.montecarlo import main as montecarlo_main
 
+    # Fig. 2(a) over 0.01 orbits, a mission file of the user's (the study names it); with
+    # `fail`, a whole orbit in at most 10 steps, which no run can do.
+    overrides = {"simulation.orbits": 0.01, "simulation.max_steps": 4000}
+    if fail:
+        overrides = {"simulation.orbits": 1.0, "simulation.max_steps": 10}
+    mission = with_overrides(resolve_mission("fig2a"), overrides)
+    (tmp_path / "fig2a_short.toml").write_text(dumps_mission(mission))
     config = tmp_path / "study.toml"
-    config.write_text(MONTECARLO.format(max_steps=max_steps))
+    config.write_text(MONTECARLO)
     return montecarlo_main([str(config), "--out", str(out), "--no-progress", "--no-cache"])
 
 
@@ -259,9 +266,9 @@ def test_montecarlo_resume_recomputes_missing_and_corrupt_chunks(tmp_path, capsy
 
 
 def test_montecarlo_reports_only_what_it_wrote(tmp_path, capsys):
-    # max_steps = 1: every run fails, so there is nothing to plot.
+    # Every run fails (max_steps), so there is nothing to plot.
     out = tmp_path / "study"
-    assert _montecarlo(tmp_path, out, max_steps=1) == 0
+    assert _montecarlo(tmp_path, out, fail=True) == 0
     captured = capsys.readouterr()
     assert "fan_chart.png" not in captured.out and "histograms.png" not in captured.out
     assert "no fan chart or histograms were written" in captured.err
@@ -340,12 +347,15 @@ def test_simulate_rejects_invalid_options(keywords, message):
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-1e-8", "0.5", '"1e-8"', "true"])
-def test_montecarlo_config_rejects_bad_tolerances(value):
+def test_montecarlo_config_tolerances_belong_to_the_mission(value):
     from jaxtether.montecarlo import config_from_dict
 
+    # A Monte Carlo study integrates its mission with the mission's tolerances (checked
+    # by test_mission_rejects_bad_tolerances); a tolerance in [study] is refused, naming
+    # the mission key that replaces it.
     for name in ("rtol", "atol"):
-        data = tomllib.loads(f"[study]\n{name} = {value}\n")
-        with pytest.raises(ValueError, match=f"{name} = .*1e-14 .. 1e-2"):
+        data = tomllib.loads(f'mission = "fig2a"\n[study]\n{name} = {value}\n')
+        with pytest.raises(ValueError, match=f"simulation.{name}"):
             config_from_dict(data)
 
 

@@ -41,10 +41,7 @@ def write_report(config: MonteCarloConfig, out) -> dict:
             table.to_csv(temporary, index=False)
         written.append(out / name)
     good = usable(summary)
-    title = (
-        f"{config.case}, N = {config.num_modes}, seed {config.seed}: "
-        f"{int(good.sum())} of {config.num_runs} runs"
-    )
+    title = f"{config.title} ({int(good.sum())} usable)"
     if good.any():
         traces = store.read_traces()
         missing = set(summary.loc[good, "run"]) - set(traces["run"]) if len(traces) else expected
