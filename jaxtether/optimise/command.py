@@ -77,7 +77,7 @@ def run(arguments) -> int:
     except HistoryError as error:
         return _fail(str(error))
     print(json.dumps({k: summary[k] for k in ("start", "optimised")}, indent=2))
-    print(f"Wrote {', '.join(summary['files'] + ['summary.json'])} in {out}.")
+    print(f"Wrote {', '.join([*summary['files'], 'summary.json'])} in {out}.")
     return 0
 
 

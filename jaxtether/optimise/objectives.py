@@ -272,7 +272,7 @@ def smooth_peak_where(
     positive = largest > 0
     scale = jnp.where(positive, largest, 1.0)
     powers = jnp.where(mask, ((values / scale) ** 2) ** (0.5 * sharpness), 0.0)
-    mean = jnp.sum(powers) / jnp.maximum(jnp.sum(mask), 1)
+    mean = jnp.sum(powers) / jnp.maximum(jnp.sum(mask, dtype=float), 1.0)
     safe_mean = jnp.where(positive, mean, 1.0)
     return jnp.where(positive, scale * safe_mean ** (1.0 / sharpness), 0.0)
 
@@ -319,7 +319,8 @@ class Residual(AbstractTerm):
         values = signal(result, self.signal)
         mask = last_orbit(result, model, self.window)
         if self.kind == "oscillation":
-            mean = jnp.sum(jnp.where(mask, values, 0.0)) / jnp.maximum(jnp.sum(mask), 1)
+            count = jnp.maximum(jnp.sum(mask, dtype=float), 1.0)
+            mean = jnp.sum(jnp.where(mask, values, 0.0)) / count
             values = values - mean
         return smooth_peak_where(values, mask, self.sharpness)
 
