@@ -303,6 +303,108 @@ class ScaledAtmosphere(AbstractAtmosphere):
         return self.scale * self.atmosphere.density_at_altitude(altitude, t)
 
 
+class TabulatedAtmosphere(AbstractAtmosphere):
+    """$\\ln\\rho$ tabulated on a uniform altitude grid, cubic Hermite in between (eq. D16).
+
+    On the grid $h_j = h_{\\min} + j\\,\\Delta h$ the table holds $y_j = \\ln\\rho(h_j)$
+    and the slopes $y'_j = \\mathrm{d}\\ln\\rho/\\mathrm{d}h$ there; between nodes
+    $\\ln\\rho$ is the cubic Hermite interpolant of both, so $\\rho$ and its altitude
+    derivative are continuous. Outside the grid $\\ln\\rho$ continues linearly with the
+    end slope (an exponential with the end's local scale height). The grid is uniform so
+    that the node is found by arithmetic, not a search. Differentiable in the altitude and
+    in the table (array fields); `msis_atmosphere` (`jaxtether.msis`) fills it from
+    NRLMSIS.
+
+    **Fields:**
+
+    - `lowest_altitude`: $h_{\\min}$ (m); `altitude_spacing`: $\\Delta h$ (m), $> 0$.
+    - `log_densities`: $y_j$, $\\ln$ of the density in kg/m^3, at least 2 nodes.
+    - `log_density_slopes`: $y'_j$ (1/m), one per node.
+    """
+
+    lowest_altitude: Float[Array, ""]
+    altitude_spacing: Float[Array, ""]
+    log_densities: Float[Array, " nodes"]
+    log_density_slopes: Float[Array, " nodes"]
+
+    def __init__(
+        self,
+        lowest_altitude: ArrayLike,
+        altitude_spacing: ArrayLike,
+        log_densities: ArrayLike,
+        log_density_slopes: ArrayLike | None = None,
+    ):
+        """With `log_density_slopes` None they are the second-order finite differences of
+        `log_densities` (`numpy.gradient`, one-sided at the ends)."""
+        self.lowest_altitude = jnp.asarray(lowest_altitude, dtype=float)
+        self.altitude_spacing = jnp.asarray(altitude_spacing, dtype=float)
+        self.log_densities = jnp.asarray(log_densities, dtype=float)
+        if log_density_slopes is None:
+            _validation.require_positive("altitude_spacing", altitude_spacing, "m")
+            values = np.asarray(log_densities, dtype=float)
+            if values.ndim != 1 or values.size < 3:
+                raise ValueError(
+                    f"log_densities has shape {values.shape}; give at least 3 nodes (or "
+                    "the slopes) to derive the slopes."
+                )
+            log_density_slopes = np.gradient(
+                values, float(np.asarray(altitude_spacing)), edge_order=2
+            )
+        self.log_density_slopes = jnp.asarray(log_density_slopes, dtype=float)
+
+    def __check_init__(self):
+        _validation.require_finite("lowest_altitude", self.lowest_altitude)
+        _validation.require_positive("altitude_spacing", self.altitude_spacing, "m")
+        _validation.require_finite("log_densities", self.log_densities)
+        _validation.require_finite("log_density_slopes", self.log_density_slopes)
+        if self.log_densities.ndim != 1 or self.log_densities.shape[0] < 2:
+            raise ValueError(
+                f"log_densities has shape {self.log_densities.shape}; give a 1-D table of "
+                "at least 2 nodes."
+            )
+        if self.log_density_slopes.shape != self.log_densities.shape:
+            raise ValueError(
+                f"log_density_slopes has shape {self.log_density_slopes.shape} and "
+                f"log_densities {self.log_densities.shape}; give one slope per node."
+            )
+
+    @property
+    def altitudes(self) -> Float[Array, " nodes"]:
+        """The grid $h_j$ (m)."""
+        count = self.log_densities.shape[0]
+        return self.lowest_altitude + self.altitude_spacing * jnp.arange(count, dtype=float)
+
+    def density_at_altitude(self, altitude, t=0.0):
+        altitude = _checked_altitude(altitude)
+        count = self.log_densities.shape[0]
+        spacing = self.altitude_spacing
+        position = (altitude - self.lowest_altitude) / spacing
+        # The node below, kept inside the table; s is the local coordinate in [0, 1].
+        node_position = jnp.clip(jnp.floor(position), 0.0, float(count - 2))
+        node = node_position.astype(int)
+        s = jnp.clip(position - node_position, 0.0, 1.0)
+        lower, upper = self.log_densities[node], self.log_densities[node + 1]
+        lower_slope = self.log_density_slopes[node] * spacing
+        upper_slope = self.log_density_slopes[node + 1] * spacing
+        # Cubic Hermite basis (eq. D16).
+        s2, s3 = s * s, s * s * s
+        inside = (
+            (2 * s3 - 3 * s2 + 1) * lower
+            + (s3 - 2 * s2 + s) * lower_slope
+            + (-2 * s3 + 3 * s2) * upper
+            + (s3 - s2) * upper_slope
+        )
+        top = self.lowest_altitude + spacing * float(count - 1)
+        below = self.log_densities[0] + self.log_density_slopes[0] * (
+            altitude - self.lowest_altitude
+        )
+        above = self.log_densities[-1] + self.log_density_slopes[-1] * (altitude - top)
+        log_density = jnp.where(
+            altitude < self.lowest_altitude, below, jnp.where(altitude > top, above, inside)
+        )
+        return jnp.exp(log_density)
+
+
 def fit_exponential(
     atmosphere: AbstractAtmosphere,
     lower_altitude: ArrayLike,

@@ -1,6 +1,7 @@
 """Command line: `jaxtether reproduce CASE --out DIR`."""
 
 import argparse
+import json
 import sys
 import time
 
@@ -27,6 +28,7 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
     """
     from . import io, physical, plotting, simulate
     from .io import safety
+    from .io.mission import atmosphere_metadata
 
     out = safety.check_writable_output_dir(out)
     output = mission.output
@@ -57,6 +59,9 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         # The old summary goes first: until the new one is written, the set is visibly
         # incomplete (no summary), never an old summary beside new files.
         summary_path.unlink(missing_ok=True)
+    # The [atmosphere] inputs as used (for model = "msis" with the NRLMSIS versions): in
+    # the summary and, as JSON text, in the NetCDF attributes.
+    atmosphere = atmosphere_metadata(mission.table)
     written = []
     if "csv" in formats:
         written.append(io.write_csv(result, stem.with_suffix(".csv")))
@@ -72,7 +77,11 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
             io.write_netcdf(
                 result,
                 stem.with_suffix(".nc"),
-                {"mission": io.dumps_mission(mission), "physical": int(is_physical)},
+                {
+                    "mission": io.dumps_mission(mission),
+                    "physical": int(is_physical),
+                    "atmosphere": json.dumps(atmosphere),
+                },
             )
         )
     in_plane = output["plane"] == "in"
@@ -93,6 +102,7 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         f"max_abs_{mode_name}_m": first_mode,
         f"final_{angle_name}_deg": float((result.pitch_deg if in_plane else result.roll_deg)[-1]),
         "final_length_m": float(result.length[-1]),
+        "atmosphere": atmosphere,
         "num_modes": mission.system.num_modes,
         "equations": mission.simulation["equations"],
         "num_saves": int(mission.simulation["num_saves"]),

@@ -159,3 +159,154 @@ def test_bad_altitudes_raise():
     # Traced (inside jit): an Equinox runtime error with the same message.
     with pytest.raises(eqx.EquinoxRuntimeError, match="below the ellipsoid surface"):
         eqx.filter_jit(model.density_at_altitude)(jnp.asarray(-10.0))
+
+
+# --- TabulatedAtmosphere (eq. D5) and NRLMSIS (jaxtether.msis) ---------------------------
+
+
+def test_tabulated_profile_is_exact_for_an_exponential_and_a_cubic():
+    # Cubic Hermite interpolation reproduces any cubic in ln(rho) exactly when the node
+    # slopes are exact; an exponential (linear ln rho) and a cubic are checked to
+    # round-off between and beyond the nodes (beyond: the linear continuation, exact for
+    # the exponential only).
+    from jaxtether.atmosphere import TabulatedAtmosphere
+
+    spacing = 5e3
+    nodes = 100e3 + spacing * np.arange(21)
+
+    def cubic(h):
+        x = (h - 100e3) / 1e5
+        return -20.0 - 3.0 * x + 0.7 * x**2 - 0.2 * x**3
+
+    def cubic_slope(h):
+        x = (h - 100e3) / 1e5
+        return (-3.0 + 1.4 * x - 0.6 * x**2) / 1e5
+
+    profile = TabulatedAtmosphere(100e3, spacing, cubic(nodes), cubic_slope(nodes))
+    heights = np.random.default_rng(3).uniform(100e3, nodes[-1], 200)
+    assert np.allclose(
+        np.log(profile.density_at_altitude(heights)), cubic(heights), rtol=EXACT_RTOL, atol=0
+    )
+    exponential = ExponentialAtmosphere(2.283e-8, 10.83e3, 120e3)
+    table = TabulatedAtmosphere(
+        100e3, spacing, np.log(exponential.density_at_altitude(nodes)), np.full(21, -1 / 10.83e3)
+    )
+    outside = np.array([10e3, 99e3, 250e3, 600e3])
+    for h in (heights, outside):
+        assert np.allclose(
+            table.density_at_altitude(h), exponential.density_at_altitude(h), rtol=EXACT_RTOL
+        )
+
+
+def test_tabulated_profile_is_smooth_differentiable_and_traceable():
+    from jaxtether.atmosphere import TabulatedAtmosphere
+
+    nodes = np.arange(0.0, 50e3 + 1, 2e3)
+    profile = TabulatedAtmosphere(0.0, 2e3, -nodes / 7e3 + 1e-9 * (nodes / 1e3) ** 3)
+    # The derivative of ln(rho) is continuous at a node (the Hermite slopes are shared):
+    # one-sided differences 1 m either side of the node at 20 km agree to O(1 m * y'').
+    log_rho = jax.jit(lambda h: jnp.log(profile.density_at_altitude(h)))
+    gradient = jax.grad(log_rho)
+    assert np.isclose(gradient(20e3 - 1.0), gradient(20e3 + 1.0), rtol=1e-6)
+    # Against a central difference (step 1 m; truncation ~ h^2 y''' / 6, far below 1e-7).
+    h = 13.3e3
+    difference = (log_rho(h + 1.0) - log_rho(h - 1.0)) / 2.0
+    assert np.isclose(gradient(h), difference, rtol=1e-7)
+    # vmap over altitudes equals the broadcast call; jit over the table itself.
+    heights = jnp.linspace(1e3, 49e3, 7)
+    assert np.allclose(
+        jax.vmap(profile.density_at_altitude)(heights),
+        profile.density_at_altitude(heights),
+        rtol=EXACT_RTOL,
+    )
+    assert np.allclose(
+        eqx.filter_jit(lambda p: p.density_at_altitude(heights))(profile),
+        profile.density_at_altitude(heights),
+        rtol=EXACT_RTOL,
+    )
+
+
+def test_tabulated_profile_rejects_bad_tables():
+    from jaxtether.atmosphere import TabulatedAtmosphere
+
+    with pytest.raises(ValueError, match="altitude_spacing"):
+        TabulatedAtmosphere(0.0, 0.0, [-1.0, -2.0, -3.0])
+    with pytest.raises(ValueError, match="log_densities"):
+        TabulatedAtmosphere(0.0, 1e3, [-1.0, np.nan, -3.0])
+    with pytest.raises(ValueError, match="one slope per node"):
+        TabulatedAtmosphere(0.0, 1e3, [-1.0, -2.0, -3.0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="below the ellipsoid"):
+        TabulatedAtmosphere(0.0, 1e3, [-1.0, -2.0, -3.0]).density_at_altitude(-5.0)
+
+
+def _msis_inputs(**changes):
+    import datetime
+
+    from jaxtether.msis import MSISInputs
+
+    # Solar minimum, quiet (December 2019: F10.7 ~ 70 sfu, Ap ~ 4).
+    values = dict(date=datetime.datetime(2019, 12, 15, 12), f107=70.0, f107_average=70.0, ap=4.0)
+    values.update(changes)
+    return MSISInputs(**values)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        # Solar maximum, active, over 40 deg N at local midnight-ish.
+        dict(f107=220.0, f107_average=200.0, ap=30.0, latitude=40.0, longitude=180.0),
+    ],
+    ids=["solar-minimum", "solar-maximum"],
+)
+def test_msis_profile_matches_pymsis_at_random_altitudes(changes):
+    # Issue 15's target: within 1 % of pymsis at 100 random altitudes in 100-1000 km.
+    # The default 1 km grid measures ~2e-5 (the cubic Hermite error in ln rho, with
+    # finite-difference slopes, is O(spacing^3 |y''''|) and NRLMSIS's scale height
+    # changes fastest at 100-130 km); 1 % is the target, 1e-3 guards the grid spacing
+    # (a 5 km grid is ~4e-3 and fails it).
+    pytest.importorskip("pymsis")
+    from jaxtether.msis import msis_atmosphere, msis_density
+
+    inputs = _msis_inputs(**changes)
+    profile = msis_atmosphere(inputs)
+    heights_km = np.random.default_rng(15).uniform(100.0, 1000.0, 100)
+    reference = msis_density(inputs, heights_km)
+    relative = np.abs(np.asarray(profile.density_at_altitude(heights_km * 1e3)) / reference - 1)
+    assert np.max(relative) < 1e-3, f"MSIS profile off pymsis by {np.max(relative):.2e}"
+    coarse = msis_atmosphere(_msis_inputs(spacing=5.0, **changes))
+    relative_coarse = np.abs(
+        np.asarray(coarse.density_at_altitude(heights_km * 1e3)) / reference - 1
+    )
+    assert np.max(relative_coarse) < 1e-2
+
+
+def test_msis_solar_activity_raises_the_upper_density():
+    # Physics sanity, not a fit: at 400 km the solar-maximum thermosphere is several
+    # times denser than at solar minimum (NRLMSIS: ~10x); at 120 km, near the
+    # turbopause, the two differ by far less (< 50 %).
+    pytest.importorskip("pymsis")
+    from jaxtether.msis import msis_density
+
+    quiet, active = _msis_inputs(), _msis_inputs(f107=220.0, f107_average=200.0, ap=15.0)
+    ratio_400 = msis_density(active, [400.0])[0] / msis_density(quiet, [400.0])[0]
+    ratio_120 = msis_density(active, [120.0])[0] / msis_density(quiet, [120.0])[0]
+    assert ratio_400 > 4.0, ratio_400
+    assert abs(ratio_120 - 1.0) < 0.5, ratio_120
+
+
+@pytest.mark.parametrize(
+    "changes, name",
+    [
+        (dict(f107=20.0), "f107"),
+        (dict(f107_average=np.nan), "f107_average"),
+        (dict(ap=-1.0), "ap"),
+        (dict(latitude=95.0), "latitude"),
+        (dict(date="2019-12-15"), "date"),
+        (dict(spacing=0.0), "spacing"),
+        (dict(lowest_altitude=100.0, highest_altitude=101.0), "highest_altitude"),
+    ],
+)
+def test_msis_inputs_name_the_bad_one(changes, name):
+    with pytest.raises(ValueError, match=name):
+        _msis_inputs(**changes)

@@ -47,3 +47,5 @@ def test_reproduce_fig2a_writes_figure_table_and_summary(tmp_path, capsys):
     assert abs(table[-1, 2] - 100e3) < 100.0
     # Out of plane stays exactly zero: no out-of-plane forcing without drag.
     assert np.all(table[:, 4] == 0.0) and np.all(table[:, 9:12] == 0.0)
+    # The atmosphere as used is recorded (fig2a: drag off).
+    assert summary["atmosphere"]["model"] == "none"

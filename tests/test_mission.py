@@ -151,3 +151,93 @@ def test_reprs_show_units():
     assert "subsatellite_mass=150 kg" in repr(jt.TetherSystem.shuttle_subsatellite())
     assert "rate=0.0005 1/s" in repr(jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3))
     assert "semi_major_axis=6.59814e+06 m" in repr(jt.KeplerOrbit.circular(220e3))
+
+
+# --- [atmosphere] model = "msis" (jaxtether.msis) -----------------------------------------
+
+MSIS = (
+    VALID
+    + """
+[atmosphere]
+model = "msis"
+date = 2019-12-15T12:00:00Z
+f107_sfu = 70.0
+f107a_sfu = 70.0
+ap = 4.0
+latitude_deg = 10.0
+"""
+)
+
+
+def _msis(old: str, new: str) -> str:
+    assert old in MSIS, old
+    return MSIS.replace(old, new)
+
+
+MSIS_MALFORMED = [
+    (_msis("f107_sfu = 70.0\n", ""), "atmosphere.f107_sfu: missing"),
+    (_msis("ap = 4.0\n", ""), "atmosphere.ap: missing"),
+    (_msis("date = 2019-12-15T12:00:00Z\n", ""), "atmosphere.date: missing"),
+    (_msis("f107_sfu = 70.0", "f107_sfu = 700.0"), "atmosphere.f107_sfu = 700.0"),
+    (_msis("ap = 4.0", "ap = -3.0"), "atmosphere.ap = -3.0"),
+    (_msis("latitude_deg = 10.0", "latitude_deg = 100.0"), "atmosphere.latitude_deg"),
+    (_msis("date = 2019-12-15T12:00:00Z", 'date = "15 Dec 2019"'), "atmosphere.date"),
+    (
+        _msis(
+            "ap = 4.0", "ap = 4.0\ngrid_lower_altitude_km = 100.0\ngrid_upper_altitude_km = 101.0"
+        ),
+        "atmosphere.grid_upper_altitude_km",
+    ),
+    (_msis('model = "msis"', 'model = "table"'), "used only by model = 'msis'"),
+]
+
+
+@pytest.mark.parametrize("text, message", MSIS_MALFORMED, ids=[m for _, m in MSIS_MALFORMED])
+def test_malformed_msis_atmosphere_names_the_key(text, message):
+    with pytest.raises(io.MissionError, match=message.replace("(", r"\(")):
+        io.loads_mission(text)
+
+
+def test_msis_mission_builds_the_nrlmsis_profile_and_round_trips(tmp_path):
+    pytest.importorskip("pymsis")
+    import datetime
+
+    from jaxtether.io.mission import atmosphere_metadata
+    from jaxtether.msis import MSISInputs, msis_density
+
+    mission = io.loads_mission(MSIS)
+    (drag,) = mission.forces
+    # The profile is NRLMSIS at the file's date, place and indices (a TOML date-time with
+    # Z and a plain ISO string give the same UTC time); 1e-3 as in test_atmosphere.py.
+    inputs = MSISInputs(datetime.datetime(2019, 12, 15, 12), 70.0, 70.0, 4.0, latitude=10.0)
+    heights = np.array([120.0, 220.0, 450.0])
+    expected = msis_density(inputs, heights)
+    assert np.allclose(drag.atmosphere.density_at_altitude(heights * 1e3), expected, rtol=1e-3)
+    text = _msis("date = 2019-12-15T12:00:00Z", 'date = "2019-12-15T13:00:00+01:00"')
+    (same,) = io.loads_mission(text).forces
+    assert np.allclose(same.atmosphere.log_densities, drag.atmosphere.log_densities, rtol=0)
+    again = io.load_mission(io.save_mission(mission, tmp_path / "msis.toml"))
+    assert again.table == mission.table
+    metadata = atmosphere_metadata(mission.table)
+    assert metadata["msis"]["date_utc"] == "2019-12-15T12:00:00"
+    assert metadata["msis"]["f107_sfu"] == 70.0 and metadata["msis"]["ap"] == 4.0
+    assert metadata["msis"]["latitude_deg"] == 10.0
+
+
+def test_msis_without_pymsis_says_how_to_install(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pymsis", None)  # import pymsis raises ImportError
+    with pytest.raises(io.MissionError, match=r"jaxtether\[msis\]"):
+        io.loads_mission(MSIS)
+
+
+def test_bad_msis_mission_exits_2_without_traceback(tmp_path, capsys):
+    from jaxtether.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(_msis("f107_sfu = 70.0", "f107_sfu = 1.0"))
+    assert main(["--no-cache", "run", str(path), "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert "atmosphere.f107_sfu = 1.0" in error and "Traceback" not in error
+    assert not (tmp_path / "out").exists()

@@ -8,6 +8,7 @@ allowed. `docs/missions.md` documents the format with an example.
 """
 
 import dataclasses
+import datetime
 import importlib.resources
 import math
 import pathlib
@@ -66,7 +67,35 @@ _PRESET = TetherSystem.shuttle_subsatellite()
 PRESCRIBED_LAW_TYPES = ("uniform", "exponential", "combination", "fixed", "chebyshev_rate")
 FEEDBACK_LAW_TYPES = ("tracking", "rupp_tension")
 LAW_TYPES = PRESCRIBED_LAW_TYPES + FEEDBACK_LAW_TYPES
-ATMOSPHERES = ("none", "exponential", "exponential_fit", "table")
+ATMOSPHERES = ("none", "exponential", "exponential_fit", "table", "msis")
+# The keys of [atmosphere] read by model = "msis" only (jaxtether.msis); the first four
+# are required, since pymsis would otherwise download the space-weather history.
+MSIS_REQUIRED_KEYS = ("date", "f107_sfu", "f107a_sfu", "ap")
+MSIS_KEYS = (
+    *MSIS_REQUIRED_KEYS,
+    "latitude_deg",
+    "longitude_deg",
+    "grid_lower_altitude_km",
+    "grid_upper_altitude_km",
+    "grid_spacing_km",
+)
+
+
+def _parse_date(value) -> datetime.datetime | None:
+    """A TOML date, date-time or ISO 8601 string as a UTC `datetime`; None if it is none."""
+    if isinstance(value, str):
+        try:
+            value = datetime.datetime.fromisoformat(value)
+        except ValueError:
+            return None
+    if isinstance(value, datetime.datetime):
+        if value.tzinfo is not None:
+            value = value.astimezone(datetime.UTC).replace(tzinfo=None)
+        return value
+    if isinstance(value, datetime.date):
+        return datetime.datetime(value.year, value.month, value.day)
+    return None
+
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "system": {
@@ -222,6 +251,37 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "subsatellite_drag_coefficient": Key(
             NUMBER, default=2.2, check=_nonnegative, allowed=">= 0"
         ),
+        # model = "msis" (jaxtether.msis, docs/drag.md section 2): no defaults, so that
+        # the normalised tables of the other models do not grow these keys.
+        "date": Key(
+            (str, datetime.date),
+            check=lambda d: _parse_date(d) is not None,
+            allowed="a UTC date and time, e.g. 2019-12-15T12:00:00 (TOML or ISO 8601 text)",
+        ),
+        "f107_sfu": Key(
+            NUMBER,
+            check=lambda f: 50 <= f <= 400,
+            allowed="50 .. 400 sfu (daily F10.7 of the previous day)",
+        ),
+        "f107a_sfu": Key(
+            NUMBER, check=lambda f: 50 <= f <= 400, allowed="50 .. 400 sfu (81-day mean F10.7)"
+        ),
+        "ap": Key(NUMBER, check=lambda a: 0 <= a <= 400, allowed="0 .. 400 (daily Ap)"),
+        "latitude_deg": Key(
+            NUMBER, check=lambda x: -90 <= x <= 90, allowed="-90 .. 90 deg (default 0)"
+        ),
+        "longitude_deg": Key(
+            NUMBER, check=lambda x: -180 <= x <= 360, allowed="-180 .. 360 deg (default 0)"
+        ),
+        "grid_lower_altitude_km": Key(
+            NUMBER, check=lambda h: 0 <= h < 2000, allowed="0 .. 2000 km (default 80)"
+        ),
+        "grid_upper_altitude_km": Key(
+            NUMBER, check=lambda h: 0 < h <= 2000, allowed="0 .. 2000 km (default 1000)"
+        ),
+        "grid_spacing_km": Key(
+            NUMBER, check=lambda d: 0.01 <= d <= 50, allowed="0.01 .. 50 km (default 1)"
+        ),
         "rotating": Key(bool, default=True, doc="air co-rotates with the Earth"),
         "wind": Key(
             str,
@@ -314,7 +374,14 @@ REQUIRED_SECTIONS = ("orbit", "law", "simulation")
 
 def _type_name(kind) -> str:
     kinds = kind if isinstance(kind, tuple) else (kind,)
-    names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "list"}
+    names = {
+        int: "integer",
+        float: "number",
+        str: "string",
+        bool: "true/false",
+        list: "list",
+        datetime.date: "date-time",
+    }
     return " or ".join(dict.fromkeys(names[k] for k in kinds))
 
 
@@ -469,6 +536,30 @@ def _check_consistency(mission: dict) -> None:
         for name in ("reference_density_kg_per_m3", "scale_height_km", "reference_altitude_km"):
             if name not in atmosphere:
                 raise MissionError(f"atmosphere.{name}: missing; an exponential model needs it")
+    if atmosphere["model"] == "msis":
+        for name in MSIS_REQUIRED_KEYS:
+            if name not in atmosphere:
+                raise MissionError(
+                    f"atmosphere.{name}: missing; model = 'msis' needs "
+                    f"{', '.join(MSIS_REQUIRED_KEYS)} (give the indices: pymsis would "
+                    "otherwise download the space-weather history)"
+                )
+        lower = atmosphere.get("grid_lower_altitude_km", _msis_defaults()[0])
+        upper = atmosphere.get("grid_upper_altitude_km", _msis_defaults()[1])
+        spacing = atmosphere.get("grid_spacing_km", _msis_defaults()[2])
+        if upper < lower + 2 * spacing:
+            raise MissionError(
+                f"atmosphere.grid_upper_altitude_km = {upper!r}: must be at least "
+                f"grid_lower_altitude_km + 2 grid_spacing_km = {lower + 2 * spacing:g} km "
+                "(3 nodes)"
+            )
+    else:
+        for name in MSIS_KEYS:
+            if name in atmosphere:
+                raise MissionError(
+                    f"atmosphere.{name}: used only by model = 'msis' (the model is "
+                    f"{atmosphere['model']!r}); remove it or set atmosphere.model = 'msis'"
+                )
     if atmosphere["fit_upper_altitude_km"] <= atmosphere["fit_lower_altitude_km"]:
         raise MissionError(
             "atmosphere.fit_upper_altitude_km: must exceed atmosphere.fit_lower_altitude_km"
@@ -683,6 +774,48 @@ def _reel(table: dict):
     return reel, limits
 
 
+def _msis_defaults() -> tuple[float, float, float]:
+    from ..msis import (
+        DEFAULT_HIGHEST_ALTITUDE_KM,
+        DEFAULT_LOWEST_ALTITUDE_KM,
+        DEFAULT_SPACING_KM,
+    )
+
+    return DEFAULT_LOWEST_ALTITUDE_KM, DEFAULT_HIGHEST_ALTITUDE_KM, DEFAULT_SPACING_KM
+
+
+def msis_inputs(atmosphere_table: dict):
+    """The `jaxtether.msis.MSISInputs` of an [atmosphere] table with model = "msis"."""
+    from ..msis import MSISInputs
+
+    lower, upper, spacing = _msis_defaults()
+    date = _parse_date(atmosphere_table["date"])
+    assert date is not None  # validated
+    return MSISInputs(
+        date=date,
+        f107=float(atmosphere_table["f107_sfu"]),
+        f107_average=float(atmosphere_table["f107a_sfu"]),
+        ap=float(atmosphere_table["ap"]),
+        latitude=float(atmosphere_table.get("latitude_deg", 0.0)),
+        longitude=float(atmosphere_table.get("longitude_deg", 0.0)),
+        lowest_altitude=float(atmosphere_table.get("grid_lower_altitude_km", lower)),
+        highest_altitude=float(atmosphere_table.get("grid_upper_altitude_km", upper)),
+        spacing=float(atmosphere_table.get("grid_spacing_km", spacing)),
+    )
+
+
+def atmosphere_metadata(table: dict) -> dict:
+    """The [atmosphere] section as JSON-ready values, for the outputs' metadata; with
+    model = "msis" also the NRLMSIS inputs as used (`MSISInputs.metadata`: UTC date,
+    indices, place, grid, versions)."""
+    section = dict(table["atmosphere"])
+    if section["model"] == "msis":
+        inputs = msis_inputs(section)
+        section["date"] = inputs.utc.isoformat()
+        section["msis"] = inputs.metadata()
+    return section
+
+
 def _forces(atmosphere_table: dict) -> tuple:
     """The drag force of the [atmosphere] section, or none."""
     from ..atmosphere import (
@@ -699,6 +832,15 @@ def _forces(atmosphere_table: dict) -> tuple:
         return ()
     if model == "table":
         atmosphere = PiecewiseExponentialAtmosphere.standard()
+    elif model == "msis":
+        from ..msis import msis_atmosphere
+
+        try:
+            atmosphere = msis_atmosphere(msis_inputs(atmosphere_table))
+        except ImportError as error:
+            raise MissionError(f"atmosphere.model = 'msis': {error}") from error
+        except ValueError as error:
+            raise MissionError(f"atmosphere: {error}") from error
     elif model == "exponential_fit":
         atmosphere = fit_exponential(
             PiecewiseExponentialAtmosphere.standard(),
