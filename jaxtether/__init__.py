@@ -27,6 +27,7 @@ _EXPORTS = {
     "ExponentialAtmosphere": ".atmosphere",
     "PiecewiseExponentialAtmosphere": ".atmosphere",
     "ScaledAtmosphere": ".atmosphere",
+    "TabulatedAtmosphere": ".atmosphere",
     "fit_exponential": ".atmosphere",
     "geodetic_altitude": ".atmosphere",
     "AbstractDeploymentLaw": ".deployment",
@@ -71,6 +72,7 @@ _SUBMODULES = (
     "io",
     "models",
     "montecarlo",
+    "msis",
     "optimise",
     "orbit",
     "plotting",
@@ -130,6 +132,7 @@ if TYPE_CHECKING:  # the same names, for static type checkers
     from .atmosphere import ExponentialAtmosphere as ExponentialAtmosphere
     from .atmosphere import PiecewiseExponentialAtmosphere as PiecewiseExponentialAtmosphere
     from .atmosphere import ScaledAtmosphere as ScaledAtmosphere
+    from .atmosphere import TabulatedAtmosphere as TabulatedAtmosphere
     from .atmosphere import fit_exponential as fit_exponential
     from .atmosphere import geodetic_altitude as geodetic_altitude
     from .deployment import AbstractDeploymentLaw as AbstractDeploymentLaw
