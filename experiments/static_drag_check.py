@@ -19,7 +19,8 @@ its end segments). Run:
 
     python experiments/static_drag_check.py [--quick]
 
-(about two minutes on a laptop CPU; --quick: only the coarsest resolutions.)
+(about 8 minutes of CPU time, mostly compiling the Newton Jacobians of N = 16 and the
+finest chains; --quick, only the coarsest resolutions, about 3.)
 """
 
 import argparse
