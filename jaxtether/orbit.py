@@ -15,8 +15,11 @@ from jaxtyping import Array, ArrayLike, Float
 from . import _validation
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_GRAVITATIONAL_PARAMETER
 
-# Newton iterations for Kepler's equation from the starting guess E = M + e sin M.
-# Convergence is quadratic; six iterations reach round-off for e < 0.9.
+# Newton iterations for Kepler's equation from the starting guess E = M + e sin M, unrolled
+# (a fixed count, no loop: under `jax.vmap` one fused elementwise kernel). Convergence is
+# quadratic; six iterations reach round-off for e <= 0.9 (tests/test_orbit.py checks the
+# residual |E - e sin E - M| < 1e-14 rad on a grid of M for e = 0, 1e-3, 0.1, 0.5, 0.9). For
+# a circular orbit the guess is exact and every step returns E = M unchanged.
 _KEPLER_ITERATIONS = 6
 
 
@@ -48,13 +51,11 @@ def _solve_kepler(mean_anomaly, eccentricity):
     """
     m_stop = jax.lax.stop_gradient(mean_anomaly)
     e_stop = jax.lax.stop_gradient(eccentricity)
-    guess = m_stop + e_stop * jnp.sin(m_stop)
-
-    def newton(_, anomaly):
+    anomaly = m_stop + e_stop * jnp.sin(m_stop)
+    for _ in range(_KEPLER_ITERATIONS):
         residual = anomaly - e_stop * jnp.sin(anomaly) - m_stop
-        return anomaly - residual / (1.0 - e_stop * jnp.cos(anomaly))
-
-    anomaly = jax.lax.stop_gradient(jax.lax.fori_loop(0, _KEPLER_ITERATIONS, newton, guess))
+        anomaly = anomaly - residual / (1.0 - e_stop * jnp.cos(anomaly))
+    anomaly = jax.lax.stop_gradient(anomaly)
     residual = anomaly - eccentricity * jnp.sin(anomaly) - mean_anomaly
     return anomaly - residual / (1.0 - eccentricity * jnp.cos(anomaly))
 
@@ -205,11 +206,20 @@ class KeplerOrbit(eqx.Module):
         turns = jnp.round(jax.lax.stop_gradient(mean) / (2.0 * jnp.pi))
         reduced = mean - 2.0 * jnp.pi * turns
         eccentric = _solve_kepler(reduced, e)
-        true_anomaly = true_from_eccentric(eccentric, e) + 2.0 * jnp.pi * turns
-        radius = self.semi_major_axis * (1.0 - e * jnp.cos(eccentric))
+        # One sine and one cosine of E / 2 serve the true anomaly (on the branch of
+        # `true_from_eccentric`), cos E = 1 - 2 sin^2(E/2) and sin E = 2 sin(E/2) cos(E/2).
+        sin_half, cos_half = jnp.sin(0.5 * eccentric), jnp.cos(0.5 * eccentric)
+        true_anomaly = (
+            2.0 * jnp.arctan2(jnp.sqrt(1.0 + e) * sin_half, jnp.sqrt(1.0 - e) * cos_half)
+            + 2.0 * jnp.pi * turns
+        )
+        cos_eccentric = 1.0 - 2.0 * sin_half**2
+        radius = self.semi_major_axis * (1.0 - e * cos_eccentric)
         h = self.specific_angular_momentum
         anomaly_rate = h / radius**2  # eq. (2b)
-        radius_rate = self.gravitational_parameter * e * jnp.sin(true_anomaly) / h
+        # sin(theta) = sqrt(1 - e^2) sin E / (1 - e cos E), and R0_dot = mu e sin(theta) / h.
+        sin_true = jnp.sqrt(1.0 - e**2) * (2.0 * sin_half * cos_half) / (1.0 - e * cos_eccentric)
+        radius_rate = self.gravitational_parameter * e * sin_true / h
         anomaly_acceleration = -2.0 * anomaly_rate * radius_rate / radius
         return OrbitState(
             radius=radius,

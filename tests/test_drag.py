@@ -186,6 +186,25 @@ def test_generalised_force_is_finite_difference_virtual_work(general_case):
         np.testing.assert_allclose(np.asarray(generalised), virtual_work, rtol=0, atol=1e-6 * scale)
 
 
+def test_closed_form_generalised_force_equals_forward_mode_virtual_work(general_case):
+    # `AerodynamicDrag.__call__` contracts the forces with the virtual displacements
+    # written out by hand; `loads(...).jacobians` differentiates the positions in forward
+    # mode. Same arithmetic up to the order of operations: round-off (measured ~1e-16
+    # relative to the largest component), bound 1e-12.
+    system, orbit, law, q, qdot = general_case
+    for t in (300.0, 2000.0):
+        context = _law_context(system, orbit, law, t)
+        for drag in [
+            AerodynamicDrag(STANDARD, shuttle_drag_area=40.0),
+            AerodynamicDrag(STANDARD, wind="centre_of_mass", tether_force="wind"),
+        ]:
+            closed = eqx.filter_jit(drag)(jnp.asarray(t), q, qdot, context)
+            forward = eqx.filter_jit(drag.loads)(jnp.asarray(t), q, qdot, context)
+            forward = forward.generalised_force
+            scale = float(jnp.max(jnp.abs(forward)))
+            np.testing.assert_allclose(closed, forward, rtol=0, atol=1e-12 * scale)
+
+
 def test_drag_only_dissipates_in_the_air_frame(general_case):
     system, orbit, law, _, _ = general_case
     rng = np.random.default_rng(7)

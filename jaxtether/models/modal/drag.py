@@ -12,6 +12,7 @@ from typing import Literal
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ... import _validation
@@ -165,45 +166,51 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         velocities: Float[Array, " coordinates"],
         context: ForceContext,
     ) -> DragLoads:
-        """Positions, virtual displacements, winds, densities and forces, eqs. (D6)-(D9)."""
+        """Positions, virtual displacements, winds, densities and forces, eqs. (D6)-(D9).
+
+        The virtual displacements come from forward-mode differentiation of the
+        positions; `__call__` contracts the forces with them in closed form instead.
+        """
         system = context.system
         q = jnp.asarray(coordinates, dtype=float)
         qdot = jnp.asarray(velocities, dtype=float)
-        prescribed = Prescribed(
-            length=context.length.length,
-            length_rate=context.length.rate,
-            radius=context.orbit.radius,
-            anomaly_rate=context.orbit.anomaly_rate,
-            # Not read by `kinematics`; the force context does not carry mu_E.
-            gravitational_parameter=jnp.zeros_like(context.orbit.radius),
-        )
+        prescribed = _prescribed(context)
 
         def points(q_):
             kin = kinematics(system, q_, qdot, prescribed)
-            basis = tether_basis(q_[0], q_[1])
-            stacked = jnp.concatenate(
-                [
-                    kin.node_positions,
-                    kin.subsatellite_position[None],
-                    kin.attachment_position[None],
-                ]
-            )
-            return stacked @ basis, (stacked @ basis, kin, basis)
+            return _stacked_positions(kin) @ tether_basis(q_[0], q_[1])
 
         # Virtual displacements at fixed t (fixed L) and fixed material coordinate xi,
         # in the q-independent orbital frame (eq. D10).
-        jacobians, (positions, kin, basis) = jax.jacfwd(points, has_aux=True)(q)
+        jacobians = jax.jacfwd(points)(q)
+        positions, winds, densities, forces, _ = self._point_loads(t, q, qdot, context)
+        return DragLoads(
+            positions=positions,
+            jacobians=jacobians,
+            winds=winds,
+            densities=densities,
+            forces=forces,
+        )
+
+    def _point_loads(self, t, q, qdot, context):
+        """Positions, winds, densities and forces (orbital components), eqs. (D6)-(D9),
+        and the tether-basis positions relative to S with the basis."""
+        system = context.system
+        kin = kinematics(system, q, qdot, _prescribed(context))
+        basis = tether_basis(q[0], q[1])
+        stacked = _stacked_positions(kin)
+        positions = _to_orbital(stacked, basis)
 
         # `kinematics` gives inertial velocities relative to the attachment point A
         # (its positions before the centre-of-mass shift are measured from A). The
         # velocity of A relative to S is -P/m with P the momentum relative to A, since
         # S does not move relative to itself (eq. 1a differentiated; docs/drag.md D6).
         momentum = (
-            kin.node_masses @ kin.node_velocities
+            jnp.sum(kin.node_masses[:, None] * kin.node_velocities, axis=0)
             + system.subsatellite_mass * kin.subsatellite_velocity
         )
         attachment_velocity = -momentum / system.total_mass
-        point_velocities = (
+        point_velocities = _to_orbital(
             jnp.concatenate(
                 [
                     kin.node_velocities,
@@ -211,8 +218,9 @@ class AerodynamicDrag(AbstractGeneralisedForce):
                     jnp.zeros((1, 3)),
                 ]
             )
-            + attachment_velocity
-        ) @ basis
+            + attachment_velocity,
+            basis,
+        )
 
         orbit = context.orbit
         winds = relative_wind(
@@ -227,7 +235,7 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         rotation = orbital_to_inertial(
             orbit.true_anomaly + context.argument_of_perigee, context.inclination
         )
-        absolute = (positions + jnp.stack([0.0, 1.0, 0.0]) * orbit.radius) @ rotation.T
+        absolute = _to_orbital(positions + jnp.stack([0.0, 1.0, 0.0]) * orbit.radius, rotation.T)
         densities = self.atmosphere.density(absolute, t)
 
         # Tether: the local tangent dR/dxi of the deformed line (eq. D8), in orbital
@@ -236,7 +244,17 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         _, weights, _, slopes = modal_quadrature(num_modes, system.quadrature_points)
         _, _, strain, out_modes, in_modes = split_coordinates(q, num_modes)
         along = context.length.length * (1.0 + strain) * jnp.ones(weights.shape)
-        tangents = jnp.stack([slopes @ out_modes, along, slopes @ in_modes], axis=-1) @ basis
+        tangents = _to_orbital(
+            jnp.stack(
+                [
+                    jnp.sum(slopes * out_modes, axis=-1),
+                    along,
+                    jnp.sum(slopes * in_modes, axis=-1),
+                ],
+                axis=-1,
+            ),
+            basis,
+        )
         stretch = _safe_norm(tangents)
         unit_tangents = tangents / stretch[:, None]
         num_nodes = weights.shape[0]
@@ -270,14 +288,93 @@ class AerodynamicDrag(AbstractGeneralisedForce):
             winds[num_nodes + 1],
         )
         forces = jnp.concatenate([tether_forces, subsatellite_force[None], shuttle_force[None]])
-        return DragLoads(
-            positions=positions,
-            jacobians=jacobians,
-            winds=winds,
-            densities=densities,
-            forces=forces,
-        )
+        return positions, winds, densities, forces, (stacked, basis)
 
     def __call__(self, t, coordinates, velocities, context):
-        """$Q_i = \\sum F \\cdot \\partial R / \\partial q_i$ (paper eq. 8b, D10)."""
-        return self.loads(t, coordinates, velocities, context).generalised_force
+        """$Q_i = \\sum F \\cdot \\partial R / \\partial q_i$ (paper eq. 8b, D10), in closed form.
+
+        The same virtual work as `loads(...).generalised_force` (which differentiates the
+        positions in forward mode, one tangent per coordinate), with the derivatives of
+        $R_p = \\rho_p B(\\alpha, \\gamma)$ written out: $\\rho_p$ the tether-basis
+        position of point $p$ relative to S, $B$ the basis (`tether_basis`), and
+        $\\rho_p = r_p + A$ with $A = -\\sum m_p r_p / m$ (eq. P7). The angles move only
+        $B$: $Q_\\alpha = \\sum_{ab} (\\partial_\\alpha B)_{ab} \\sum_p \\rho_{p,a} F_{p,b}$,
+        likewise $Q_\\gamma$. The strain and the modes move only $r_p$ (and A with it):
+        with $f_p = B F_p$ the tether-basis force and $f = \\sum_p f_p$,
+        $Q_i = \\sum_p (f_p - m_p f / m) \\cdot \\partial r_p / \\partial q_i$, where
+        $\\partial r / \\partial\\epsilon = (0, \\xi L, 0)$, $\\partial r / \\partial A_n =
+        (\\phi_n, 0, 0)$, $\\partial r / \\partial B_n = (0, 0, \\phi_n)$ (eq. P4; the
+        subsatellite at $\\xi = 1$, $\\phi_n = 0$; the Shuttle's point at A, $r = 0$).
+        `tests/test_drag.py` holds the two routes equal to 1e-12 relative.
+        """
+        system = context.system
+        q = jnp.asarray(coordinates, dtype=float)
+        qdot = jnp.asarray(velocities, dtype=float)
+        _, _, _, forces, (stacked, basis) = self._point_loads(t, q, qdot, context)
+        num_modes = system.num_modes
+        nodes, weights, shapes, _ = modal_quadrature(num_modes, system.quadrature_points)
+        num_nodes = nodes.shape[0]
+        sin_pitch, cos_pitch = jnp.sin(q[0]), jnp.cos(q[0])
+        sin_roll, cos_roll = jnp.sin(q[1]), jnp.cos(q[1])
+        zero = jnp.zeros_like(sin_pitch)
+        # d B / d alpha and d B / d gamma, rows i_c, j_c, k_c (frames.tether_basis).
+        basis_pitch = jnp.stack(
+            [
+                jnp.stack([zero, -sin_roll * sin_pitch, sin_roll * cos_pitch]),
+                jnp.stack([zero, cos_roll * sin_pitch, -cos_roll * cos_pitch]),
+                jnp.stack([zero, cos_pitch, sin_pitch]),
+            ]
+        )
+        basis_roll = jnp.stack(
+            [
+                jnp.stack([-sin_roll, cos_roll * cos_pitch, cos_roll * sin_pitch]),
+                jnp.stack([cos_roll, sin_roll * cos_pitch, sin_roll * sin_pitch]),
+                jnp.stack([zero, zero, zero]),
+            ]
+        )
+        # sum_p rho_p (x) F_p, (tether component a, orbital component b); elementwise
+        # sums rather than dots (see equations._contract).
+        moment = jnp.sum(stacked[:, :, None] * forces[:, None, :], axis=0)
+        angles = jnp.stack([jnp.sum(basis_pitch * moment), jnp.sum(basis_roll * moment)])
+        local = jnp.sum(basis[None, :, :] * forces[:, None, :], axis=-1)  # f_p = B F_p
+        total = jnp.sum(local, axis=0)
+        # m_p / m for the tether nodes and the subsatellite (the Shuttle's r_p = 0).
+        length = context.length.length
+        fractions = (
+            jnp.concatenate(
+                [
+                    system.line_density * length * weights,
+                    jnp.reshape(system.subsatellite_mass, (1,)),
+                ]
+            )
+            / system.total_mass
+        )
+        moved = local[: num_nodes + 1] - fractions[:, None] * total  # f_p - m_p f / m
+        along = np.append(nodes, 1.0)
+        strain = length * jnp.sum(along * moved[:, 1])
+        out_modes = jnp.sum(shapes * moved[:num_nodes, 0:1], axis=0)
+        in_modes = jnp.sum(shapes * moved[:num_nodes, 2:3], axis=0)
+        return jnp.concatenate([angles, strain[None], out_modes, in_modes])
+
+
+def _prescribed(context: ForceContext) -> Prescribed:
+    return Prescribed(
+        length=context.length.length,
+        length_rate=context.length.rate,
+        radius=context.orbit.radius,
+        anomaly_rate=context.orbit.anomaly_rate,
+        # Not read by `kinematics`; the force context does not carry mu_E.
+        gravitational_parameter=jnp.zeros_like(context.orbit.radius),
+    )
+
+
+def _stacked_positions(kin) -> Float[Array, "points 3"]:
+    """Tether-basis positions relative to S: nodes, subsatellite, attachment point."""
+    return jnp.concatenate(
+        [kin.node_positions, kin.subsatellite_position[None], kin.attachment_position[None]]
+    )
+
+
+def _to_orbital(rows, matrix):
+    """`rows @ matrix` for a 3 x 3 `matrix`, written elementwise (see equations._contract)."""
+    return jnp.sum(rows[:, :, None] * matrix[None, :, :], axis=1)
