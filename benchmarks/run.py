@@ -773,6 +773,8 @@ def render() -> str:
             "docs/montecarlo.md.",
             "",
         ]
+    # A hand-measured section (benchmarks/batch_throughput.py), kept as written.
+    lines += ["", (ROOT / "benchmarks" / "batched_rhs.md").read_text().rstrip()]
     return "\n".join(lines) + "\n"
 
 
