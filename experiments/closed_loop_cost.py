@@ -12,8 +12,8 @@ import time
 
 import jaxtether as jt
 from jaxtether import io
-from jaxtether.cli import enable_compilation_cache
 from jaxtether.control import TrackingLaw
+from jaxtether.runtime import enable_compilation_cache
 
 
 def main(argv=None):

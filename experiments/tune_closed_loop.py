@@ -92,7 +92,7 @@ def main(argv=None):
     parser.add_argument("--learning-rate", type=float, default=0.1)
     parser.add_argument("--evaluate", default=None, help="comma-separated five gains")
     arguments = parser.parse_args(argv)
-    from jaxtether.cli import enable_compilation_cache
+    from jaxtether.runtime import enable_compilation_cache
 
     enable_compilation_cache()
     mission, system, state = setup(arguments.modes)

@@ -1,4 +1,4 @@
-"""Closed-loop reeling (`jaxtether.control`, docs/physics.md eqs. R1-R9)."""
+"""Closed-loop reeling (`jaxtether.control`, docs/physics.md eqs. R1-R10)."""
 
 import diffrax
 import equinox as eqx
@@ -233,6 +233,42 @@ def test_closed_loop_gradient_against_central_differences():
     assert np.all(np.abs(jacobian) > 0)  # every objective depends on both gains
 
 
+def test_short_closed_loop_gradient_against_central_differences():
+    # The fast companion of the slow test above: no string modes, a tenth of an orbit,
+    # the roll gain and the feedforward weight of eq. (R10) as the parameters (the
+    # feedforward is the new path through the law). Forward mode through solve against
+    # central differences in float64, h = 1e-4 relative, rtol 1e-11: the difference
+    # error is O(h^2) + O(rtol / h) ~ 1e-7 relative of each entry, so 1e-5.
+    system = _system(num_modes=0)
+    reference = jt.ExponentialLaw(20e3, -3e-4, 5e3)
+    state = jt.TetherState(0, pitch=0.1, roll=0.1)
+
+    def objective(gains):
+        law = TrackingLaw(reference, OMEGA, 1.0, 3.0, 0.0, 0.2, gains[0], feedforward=gains[1])
+        model = ClosedLoopModel(system, ORBIT, law)
+        result = jt.solve(
+            model,
+            state,
+            0.1 * float(ORBIT.period),
+            num_saves=8,
+            rtol=1e-11,
+            atol=1e-11,
+            adjoint=diffrax.ForwardMode(),
+        )
+        return jnp.stack([jnp.mean(result.roll**2), result.length[-1], result.length_rate[-1]])
+
+    gains = jnp.array([5.0, 1.0])
+    jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
+    compiled = eqx.filter_jit(objective)
+    for index in range(2):
+        step = 1e-4 * float(gains[index])
+        up = compiled(gains.at[index].add(step))
+        down = compiled(gains.at[index].add(-step))
+        central = np.asarray((up - down) / (2 * step))
+        np.testing.assert_allclose(jacobian[:, index], central, rtol=1e-5, atol=1e-12)
+    assert np.all(np.abs(jacobian) > 0)  # every objective depends on both parameters
+
+
 # -- mission files --------------------------------------------------------------------
 
 _MISSION = """
@@ -293,3 +329,79 @@ def test_mission_files_build_feedback_laws_and_reject_misplaced_keys():
                 law='type = "fixed"\ninitial_length_km = 10.0\nroll_gain = 1.0', extra=""
             )
         )
+
+
+# -- the roll feedforward (eq. R10) ---------------------------------------------------
+
+
+def test_roll_feedforward_is_the_time_derivative_of_the_roll_term():
+    # Eq. (R10) must be d/dt of the roll part L W k_g B of the target rate (R7) along
+    # the rigid roll equation (R8): the time derivative is taken here by forward-mode
+    # differentiation of the target rate along the flow (L' and g'' of R8), independent
+    # of the hand-derived expression in the law. Both are exact, so 1e-10 relative.
+    reference = jt.FixedLength(5e3)
+    law = TrackingLaw(reference, OMEGA, roll_gain=4.0, feedforward=1.0)
+    length, rate, roll, roll_rate = 5e3, -2.0, 0.08, 1.5 * OMEGA * 0.08
+
+    def roll_term(length, roll, roll_rate):
+        observation = _observation(length, rate, roll, roll_rate)
+        return law.target_rate(0.0, observation) - reference(0.0).rate
+
+    roll_acceleration = -2.0 * rate / length * roll_rate - 4.0 * OMEGA**2 * roll
+    _, derivative = jax.jvp(
+        roll_term,
+        (jnp.asarray(length), jnp.asarray(roll), jnp.asarray(roll_rate)),
+        (jnp.asarray(rate), jnp.asarray(roll_rate), jnp.asarray(roll_acceleration)),
+    )
+    observation = _observation(length, rate, roll, roll_rate)
+    np.testing.assert_allclose(
+        float(law.roll_rate_derivative(observation)), float(derivative), rtol=1e-10
+    )
+    # The command carries it with weight `feedforward`; without it, as before.
+    plain = TrackingLaw(reference, OMEGA, roll_gain=4.0)
+    difference = law(0.0, observation) - plain(0.0, observation)
+    np.testing.assert_allclose(float(difference), float(derivative), rtol=1e-10)
+
+
+def _observation(length, rate, roll, roll_rate):
+    from jaxtether.control.base import Observation
+
+    zero = jnp.asarray(0.0)
+    return Observation(
+        time=zero,
+        length=jnp.asarray(length, dtype=float),
+        length_rate=jnp.asarray(rate, dtype=float),
+        pitch=zero,
+        roll=jnp.asarray(roll, dtype=float),
+        pitch_rate=zero,
+        roll_rate=jnp.asarray(roll_rate, dtype=float),
+        tension_shuttle=zero,
+        tension_subsatellite=zero,
+    )
+
+
+def test_chebyshev_start_window_starts_the_reel_from_rest():
+    # With start_order q >= 2 the relative rate has the factor tau^q: the rate and the
+    # acceleration are zero at t = 0 (to round-off), the final length still holds at
+    # the deadline (eq. O2, by construction), and the mission key reaches the law.
+    from jaxtether.io import loads_mission
+
+    law = jt.ChebyshevRateLaw(100e3, 3.5e3, 37_370.0, [0.0], end_order=2, start_order=2)
+    start, end = law(0.0), law(37_370.0)
+    assert abs(float(start.rate)) < 1e-12 and abs(float(start.acceleration)) < 1e-12
+    assert float(end.length) == pytest.approx(3.5e3, rel=1e-12)
+    # Shortly after the start the rate grows as tau^2: a retrieval, of the right size.
+    early = law(0.01 * 37_370.0)
+    assert float(early.rate) < 0.0
+    plain = jt.ChebyshevRateLaw(100e3, 3.5e3, 37_370.0, [0.0], end_order=2)
+    assert abs(float(plain(0.0).rate)) > 1.0  # without the window it starts moving
+    mission = loads_mission(
+        _MISSION.format(
+            law='type = "tracking"\nreference = "chebyshev_rate"\ninitial_length_km = 100.0\n'
+            "final_length_km = 3.5\ndeadline_s = 37370.0\ncoefficients = [0.0]\n"
+            "end_order = 2\nstart_order = 2\nfeedforward_gain = 1.0",
+            extra="",
+        )
+    )
+    assert mission.law.reference.start_order == 2
+    assert float(mission.law.feedforward) == 1.0

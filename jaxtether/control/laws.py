@@ -152,6 +152,12 @@ class TrackingLaw(AbstractFeedbackLaw):
     - `length_gain` $k_L$, `rate_gain` $k_v$, `pitch_gain` $k_\\alpha$,
       `pitch_rate_gain` $k_{\\dot\\alpha}$, `roll_gain` $k_\\gamma$ (dimensionless).
     - `reference_pitch`: $\\alpha_r$ (rad), e.g. the drag equilibrium.
+    - `feedforward`: $k_f$ (dimensionless, default `None`: off), the weight of the
+      feedforward $k_f\\, d/dt[L\\Omega k_\\gamma(\\ldots)]$ of the roll part of
+      $\\dot L_t$ (eq. R10), with the roll acceleration of (R8). With $k_f = 1$ the reel
+      follows the roll modulation without the lag of the rate loop, so `rate_gain` can
+      stay low (a rate loop slow against the string and axial modes) while the roll
+      term, at $4\\Omega$, still acts in phase.
     """
 
     mode: ClassVar[Literal["rate", "tension"]] = "rate"
@@ -163,6 +169,7 @@ class TrackingLaw(AbstractFeedbackLaw):
     pitch_rate_gain: Float[Array, ""]
     roll_gain: Float[Array, ""]
     reference_pitch: Float[Array, ""]
+    feedforward: Float[Array, ""] | None
 
     def __init__(
         self,
@@ -174,6 +181,7 @@ class TrackingLaw(AbstractFeedbackLaw):
         pitch_rate_gain: ArrayLike = 0.0,
         roll_gain: ArrayLike = 0.0,
         reference_pitch: ArrayLike = 0.0,
+        feedforward: ArrayLike | None = None,
     ):
         self.reference = reference
         self.mean_motion = _array(mean_motion)
@@ -183,6 +191,7 @@ class TrackingLaw(AbstractFeedbackLaw):
         self.pitch_rate_gain = _array(pitch_rate_gain)
         self.roll_gain = _array(roll_gain)
         self.reference_pitch = _array(reference_pitch)
+        self.feedforward = None if feedforward is None else _array(feedforward)
 
     @property
     def initial_length(self):
@@ -210,11 +219,32 @@ class TrackingLaw(AbstractFeedbackLaw):
         )
         return self.reference(t).rate + observation.length * omega * libration
 
+    def roll_rate_derivative(self, observation: Observation) -> Float[Array, ""]:
+        """$d/dt$ of the roll part of $\\dot L_t$ (m/s^2), eq. (R10).
+
+        $\\frac{d}{dt}\\big[L\\Omega k_\\gamma B\\big]
+        = \\Omega k_\\gamma (\\dot L B + L \\dot B)$ with
+        $B = (\\dot\\gamma/\\Omega)^2 - 4\\gamma^2$ and the roll acceleration of the rigid
+        equation (R8), $\\ddot\\gamma = -2(\\dot L/L)\\dot\\gamma - 4\\Omega^2\\gamma$.
+        """
+        omega = self.mean_motion
+        length, rate = observation.length, observation.length_rate
+        roll, roll_rate = observation.roll, observation.roll_rate
+        roll_acceleration = -2.0 * (rate / length) * roll_rate - 4.0 * omega**2 * roll
+        bracket = (roll_rate / omega) ** 2 - 4.0 * roll**2
+        bracket_dot = 2.0 * roll_rate * roll_acceleration / omega**2 - 8.0 * roll * roll_rate
+        return omega * self.roll_gain * (rate * bracket + length * bracket_dot)
+
     def __call__(self, t, observation: Observation) -> Float[Array, ""]:
         reference = self.reference(t)
         omega = self.mean_motion
-        return (
+        command = (
             reference.acceleration
             + self.length_gain * omega**2 * (reference.length - observation.length)
             + self.rate_gain * omega * (self.target_rate(t, observation) - observation.length_rate)
         )
+        # The feedforward is skipped (not multiplied by zero) when off, so that the
+        # laws without it compute exactly what they did before it existed.
+        if self.feedforward is None:
+            return command
+        return command + self.feedforward * self.roll_rate_derivative(observation)

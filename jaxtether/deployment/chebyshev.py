@@ -34,8 +34,8 @@ def chebyshev_series(x: ArrayLike, coefficients: Float[Array, " K"]) -> Float[Ar
 class ChebyshevRateLaw(AbstractDeploymentLaw):
     """$\\dot L / L = \\ln(L_f / L_i)\\, g(\\tau) / (T \\int_0^1 g)$, $\\tau = t / T$ (eq. O1).
 
-    with $g(\\tau) = \\exp\\big(\\sum_{k=1}^{K} a_k T_k(2\\tau - 1)\\big)\\,(1 - \\tau)^p$, so
-    that $L(t) = L_i \\exp\\big(\\ln(L_f/L_i)\\, G(\\tau) / G(1)\\big)$,
+    with $g(\\tau) = \\tau^q \\exp\\big(\\sum_{k=1}^{K} a_k T_k(2\\tau - 1)\\big)
+    \\,(1 - \\tau)^p$, so that $L(t) = L_i \\exp\\big(\\ln(L_f/L_i)\\, G(\\tau) / G(1)\\big)$,
     $G(\\tau) = \\int_0^\\tau g$, and $L(T) = L_f$ exactly for every coefficient vector:
     the final length and the deadline hold by construction (eq. O2). The constant term
     $a_0$ is left out because the normalisation cancels it. All $a_k = 0$ with $p = 0$
@@ -45,6 +45,9 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
     for $p = 0$ the reel stops abruptly at $T$ ($\\dot L$ jumps from $r(T) L_f$ to zero,
     which leaves the tether ringing after the stop); for $p \\ge 2$ both $\\dot L$ and
     $\\ddot L$ go continuously to zero at $T$ (eq. O3), so the stop excites nothing.
+    The start window $\\tau^q$ (`start_order` $q$, default 0: none) does the same at
+    $t = 0$: the reel starts from rest and the Coriolis torque $2\\dot L\\Omega$ on the
+    pitch grows smoothly instead of in a step (used by the closed-loop retrieval).
 
     $G$ comes from Gauss-Legendre quadrature on $[0, \\tau]$ (nodes scaled with $\\tau$, so
     $L$ is smooth in $t$); $\\dot L = r L$ and $\\ddot L = (\\dot r + r^2) L$, with
@@ -58,6 +61,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
     - `deadline`: $T$ (s).
     - `coefficients`: $a_1..a_K$ (dimensionless), shape `(K,)`.
     - `end_order`: $p$, the order of the end window (static; 0 = abrupt stop).
+    - `start_order`: $q$, the order of the start window (static; 0 = abrupt start).
     - `quadrature_points`: Gauss-Legendre nodes for $G$ (static).
     """
 
@@ -67,6 +71,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
     coefficients: Float[Array, " K"]
     end_order: int = eqx.field(static=True)
     quadrature_points: int = eqx.field(static=True)
+    start_order: int = eqx.field(static=True)
 
     def __init__(
         self,
@@ -76,6 +81,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         coefficients: ArrayLike,
         end_order: int = 0,
         quadrature_points: int = 32,
+        start_order: int = 0,
     ):
         self.initial_length = jnp.asarray(initial_length, dtype=float)
         self.final_length = jnp.asarray(final_length, dtype=float)
@@ -83,6 +89,7 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         self.coefficients = jnp.asarray(coefficients, dtype=float)
         self.end_order = int(end_order)
         self.quadrature_points = int(quadrature_points)
+        self.start_order = int(start_order)
 
     def __check_init__(self):
         _validation.require_positive("initial_length", self.initial_length, "m")
@@ -99,6 +106,11 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
                 f"end_order = {self.end_order}; use 0 (the reel stops abruptly) or 2, 3, 4 "
                 "(rate and acceleration go smoothly to zero at the deadline)."
             )
+        if self.start_order not in (0, 2, 3, 4):
+            raise ValueError(
+                f"start_order = {self.start_order}; use 0 (the reel starts abruptly) or 2, 3, "
+                "4 (rate and acceleration grow smoothly from zero at the start)."
+            )
         if self.quadrature_points < 4:
             raise ValueError(
                 f"quadrature_points = {self.quadrature_points}; use at least 4 (default 32)."
@@ -113,6 +125,8 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
         g = jnp.exp(self.log_shape(tau))
         if self.end_order:
             g = g * (1.0 - tau) ** self.end_order
+        if self.start_order:
+            g = g * tau**self.start_order
         return g
 
     def _cumulative(self, tau):
@@ -157,4 +171,6 @@ class ChebyshevRateLaw(AbstractDeploymentLaw):
             "coefficients": "",
             "end_order": "",
         }
+        if self.start_order:
+            units["start_order"] = ""
         return _validation.describe(self, units)

@@ -172,6 +172,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
             check=lambda p: p in (0, 2, 3, 4),
             allowed="0 (abrupt stop), 2, 3 or 4 (smooth stop)",
         ),
+        "start_order": Key(
+            int,
+            check=lambda q: q in (0, 2, 3, 4),
+            allowed="0 (abrupt start, the default), 2, 3 or 4 (smooth start)",
+        ),
         # Feedback laws (jaxtether.control; docs/missions.md "Closed-loop missions").
         "reference": Key(
             str,
@@ -189,6 +194,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                 "roll_gain",
                 "reference_pitch_deg",
                 "initial_rate_m_per_s",
+                "feedforward_gain",
             )
         },
         "target_length_km": Key(
@@ -491,12 +497,14 @@ def _check_consistency(mission: dict) -> None:
             )
         needs = ("reference", *prescribed_needs[law["reference"]])
         optional = (
+            *(("start_order",) if law["reference"] == "chebyshev_rate" else ()),
             "length_gain",
             "rate_gain",
             "pitch_gain",
             "pitch_rate_gain",
             "roll_gain",
             "reference_pitch_deg",
+            "feedforward_gain",
         )
     elif law["type"] == "rupp_tension":
         needs = ("target_length_km", "gains")
@@ -513,6 +521,7 @@ def _check_consistency(mission: dict) -> None:
             )
     else:
         needs = prescribed_needs[law["type"]]
+        optional = ("start_order",) if law["type"] == "chebyshev_rate" else ()
     for name in needs:
         if name not in law:
             raise MissionError(f"law.{name}: missing; a {law['type']} law needs {', '.join(needs)}")
@@ -708,6 +717,7 @@ def _prescribed_law(kind: str, law_table: dict, orbit: KeplerOrbit):
             law_table["deadline_s"],
             np.asarray(law_table["coefficients"], dtype=float),
             law_table["end_order"],
+            start_order=law_table.get("start_order", 0),
         )
     if kind == "combination":
         return CombinationLaw(
@@ -738,6 +748,7 @@ def _law(kind: str, law_table: dict, orbit: KeplerOrbit, system: TetherSystem):
             reference,
             orbit.mean_motion,
             reference_pitch=np.deg2rad(law_table.get("reference_pitch_deg", 0.0)),
+            feedforward=law_table.get("feedforward_gain"),
             **gains,
         )
     if kind == "rupp_tension":

@@ -67,7 +67,7 @@ class FixedLaw(AbstractParametrisation):
 def law_table(law: AbstractDeploymentLaw) -> dict:
     """The `[law]` section of a mission file for a designed law (units of the format)."""
     if isinstance(law, ChebyshevRateLaw):
-        return {
+        table = {
             "type": "chebyshev_rate",
             "initial_length_km": float(law.initial_length) / 1e3,
             "final_length_km": float(law.final_length) / 1e3,
@@ -75,6 +75,9 @@ def law_table(law: AbstractDeploymentLaw) -> dict:
             "coefficients": [float(c) for c in np.asarray(law.coefficients)],
             "end_order": int(law.end_order),
         }
+        if law.start_order:
+            table["start_order"] = int(law.start_order)
+        return table
     if isinstance(law, CombinationLaw):
         return {
             "type": "combination",
