@@ -99,7 +99,7 @@ def test_prescribed_law_keeps_its_state_and_tracking_reproduces_it():
 # -- tension control against an independent integration of the rigid reel ------------
 
 
-@pytest.mark.slow  # minutes of compile and integration; run with -m slow
+@pytest.mark.slow  # passes; 50 s measured on the shared 2-core machine at load ~11
 def test_tension_control_matches_the_rigid_reel_equation():
     # A heavy Shuttle, a nearly massless stiff tether and no modes: the modal model
     # reduces to a rigid dumbbell whose length obeys the reel equation (R2) with the
@@ -177,7 +177,7 @@ def test_slack_tether_is_a_state_not_a_crash():
     assert float(result.length[-1]) == pytest.approx(3e3, rel=1e-6)
 
 
-@pytest.mark.slow  # minutes of compile and integration; run with -m slow
+@pytest.mark.slow  # passes; 46 s measured on the shared 2-core machine at load ~11
 def test_saturations_are_respected():
     # A Rupp law far from its target asks for ~3 m/s^2 of reel acceleration; the limits
     # hold it at a_max and the speed relaxes onto v_max without passing it. Finite
