@@ -1,9 +1,10 @@
 """A whole design run from the command line, on a user's own mission file.
 
-One small mission written here (drag in a rotating atmosphere, an eccentric inclined
-orbit, N = 2), designed with `jaxtether optimise`, and the optimum replayed with
-`jaxtether run DIR/optimised.toml`. It compiles one value-and-gradient and two forward
-solves, about a minute on two cores.
+One small mission written here (an eccentric inclined orbit, N = 2), designed with
+`jaxtether optimise`, and the optimum replayed with `jaxtether run DIR/optimised.toml`.
+It compiles one value-and-gradient and two forward solves. The same mission with drag in
+a rotating atmosphere and a Pareto front (three and a half minutes on two cores, most of
+it compiling the drag forces) is marked slow.
 """
 
 import json
@@ -31,10 +32,7 @@ rate_per_s = 1e-3
 first_switch_length_km = 1.3
 second_switch_length_km = 2.0
 
-[atmosphere]
-model = "exponential_fit"
-
-[initial_state]
+{atmosphere}[initial_state]
 pitch_deg = 1.0
 roll_deg = 0.5
 
@@ -72,11 +70,7 @@ peak_b1 = 0.05
 peak_b1_m = 1.0
 max_reel_speed_m_per_s = 10.0
 
-[front]
-peak_b1_m = [0.5]
-iterations = 1
-
-[optimiser]
+{front}[optimiser]
 iterations = 2
 """
 
@@ -93,11 +87,26 @@ SUMMARY_KEYS = {
 }
 
 
-@pytest.fixture(scope="module")
-def design(tmp_path_factory):
+DRAG = """[atmosphere]
+model = "exponential_fit"
+
+"""
+
+FRONT = """[front]
+peak_b1_m = [0.5]
+iterations = 1
+
+"""
+
+
+@pytest.fixture(
+    scope="module", params=["vacuum", pytest.param("drag_and_front", marks=pytest.mark.slow)]
+)
+def design(tmp_path_factory, request):
     folder = tmp_path_factory.mktemp("design")
-    (folder / "mine.toml").write_text(MISSION)
-    (folder / "design.toml").write_text(DESIGN)
+    extended = request.param == "drag_and_front"
+    (folder / "mine.toml").write_text(MISSION.format(atmosphere=DRAG if extended else ""))
+    (folder / "design.toml").write_text(DESIGN.format(front=FRONT if extended else ""))
     out = folder / "out"
     status = main(["optimise", str(folder / "design.toml"), "--out", str(out)])
     return folder, out, status
@@ -111,14 +120,10 @@ def test_design_writes_a_complete_verified_summary(design):
         assert SUMMARY_KEYS <= set(summary[side]), f"{side}: {sorted(summary[side])}"
     # The summary, written last, names every file of the set with its SHA-256.
     assert verify_digests(summary["files"], out) == []
-    assert {
-        "optimised.toml",
-        "optimised.csv",
-        "optimised.nc",
-        "before_after.png",
-        "front.csv",
-        "front.png",
-    } <= set(summary["files"])
+    expected = {"optimised.toml", "optimised.csv", "optimised.nc", "before_after.png"}
+    if (folder / "design.toml").read_text().count("[front]"):
+        expected |= {"front.csv", "front.png"}
+    assert expected <= set(summary["files"])
     # The designed law reaches 1.6 km exactly at 500 s (by construction) and stays.
     np.testing.assert_allclose(summary["optimised"]["final_length_m"], 1.6e3, rtol=1e-12)
     # The line search accepts only decreases: the history's objective never rises.

@@ -244,8 +244,9 @@ def fig2a_modal():
     return jt.simulate(SYSTEM, ORBIT, FIG2A_LAW, orbits=6)
 
 
+@pytest.mark.slow  # 90 s on two cores: a whole 6-orbit deployment in both models
 def test_fig2a_modal_vs_lumped(fig2a_modal):
-    # 5 km segments (up to 19 beads at 100 km): the finest the default suite affords.
+    # 5 km segments (up to 19 beads at 100 km).
     lumped = simulate_lumped(SYSTEM, ORBIT, FIG2A_LAW, segment_length=5e3, orbits=6)
     modal_pitch, modal_b1 = _peaks(fig2a_modal)
     lumped_pitch, lumped_b1 = _peaks(lumped)

@@ -62,7 +62,8 @@ def test_quadrature_is_converged():
 def test_mass_matrix_is_symmetric_positive_definite(setup):
     system, orbit, law, model, _ = setup
     q, qdot = _random_state(NUM_MODES, seed=3)
-    mass = jax.hessian(lambda v: model.lagrangian(100.0, q, v))(qdot)
+    # Compiled: run op by op, the Hessian of the Lagrangian took half a minute.
+    mass = jax.jit(jax.hessian(lambda v: model.lagrangian(100.0, q, v)))(qdot)
     np.testing.assert_allclose(mass, mass.T, rtol=1e-12, atol=1e-9)
     assert float(jnp.min(jnp.linalg.eigvalsh(mass))) > 0.0
 
@@ -174,16 +175,19 @@ def test_initial_accelerations_follow_momentum_and_coriolis():
     inertia = mass_b * length**2 + density * length**3 / 3
     inertia_rate = (2 * mass_b * length + density * length**2) * rate
 
+    # Compiled: run op by op, the strain's Newton loop and the accelerations are slow.
+    static_strain = eqx.filter_jit(lambda model: model.static_strain(0.0))
+    at_rest = eqx.filter_jit(lambda model, q: model.accelerations(0.0, q, jnp.zeros_like(q)))
     rigid = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=0), orbit, law)
-    q = jnp.zeros(3).at[2].set(rigid.static_strain(0.0))
-    pitch_acceleration = rigid.accelerations(0.0, q, jnp.zeros(3))[0]
+    q = jnp.zeros(3).at[2].set(static_strain(rigid))
+    pitch_acceleration = at_rest(rigid, q)[0]
     # d/dt[I (Omega + alpha_dot)] = 0 at alpha = 0: alpha_ddot = -(I_dot / I) Omega.
     # 1e-5: the finite Shuttle mass (m_b / m_a = 7.5e-4 enters squared-small here).
     np.testing.assert_allclose(pitch_acceleration, -inertia_rate / inertia * omega, rtol=1e-5)
 
     flexible = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=2), orbit, law)
-    q = jnp.zeros(7).at[2].set(flexible.static_strain(0.0))
-    b1_acceleration = flexible.accelerations(0.0, q, jnp.zeros(7))[5]
+    q = jnp.zeros(7).at[2].set(static_strain(flexible))
+    b1_acceleration = at_rest(flexible, q)[5]
     # The streaming material's uniform Coriolis acceleration 2 Omega L_dot (toward +z0,
     # i.e. -k_c) minus the rigid pitch's share xi * 2 Omega L_dot, projected on phi_1:
     # int (1 - xi) phi_1 d xi = sqrt(2) / pi. 1e-3: the tether's inertial coupling.
@@ -197,6 +201,8 @@ def test_static_strain_nulls_the_axial_acceleration_and_differentiates():
     orbit = jt.KeplerOrbit.circular(220e3)
     law = jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3)
 
+    # Compiled once each: run op by op, the Newton loop and its derivative took minutes.
+    @jax.jit
     def strain(subsatellite_mass):
         system = jt.TetherSystem.shuttle_subsatellite(
             num_modes=2, subsatellite_mass=subsatellite_mass
@@ -204,17 +210,18 @@ def test_static_strain_nulls_the_axial_acceleration_and_differentiates():
         return jt.ModalModel(system, orbit, law).static_strain(1000.0, 0.3, 0.1)
 
     model = jt.ModalModel(jt.TetherSystem.shuttle_subsatellite(num_modes=2), orbit, law)
+    axial_acceleration = jax.jit(lambda q: model.accelerations(1000.0, q, jnp.zeros(7))[2])
     value = strain(150.0)
     tilted = jnp.zeros(7).at[0].set(0.3).at[1].set(0.1)
-    axial = model.accelerations(1000.0, tilted.at[2].set(value), jnp.zeros(7))[2]
-    unstretched = model.accelerations(1000.0, tilted, jnp.zeros(7))[2]
+    axial = axial_acceleration(tilted.at[2].set(value))
+    unstretched = axial_acceleration(tilted)
     # Relative to the tidal and reel forcing that the strain balances (the acceleration
     # at zero strain, 3.5e-6 1/s^2 here): a converged root leaves round-off only
     # (measured: exactly 0); 1e-12 of the forcing would flag a stalled iteration.
     assert abs(float(axial)) < 1e-12 * abs(float(unstretched))
     # Derivative through the Newton loop against central differences (step 1e-3 kg on
     # 150 kg: truncation ~1e-10 relative; round-off ~1e-16 / 1e-5 ~ 1e-11).
-    gradient = float(jax.grad(strain)(150.0))
+    gradient = float(jax.jit(jax.grad(strain))(150.0))
     step = 1e-3
     difference = (float(strain(150.0 + step)) - float(strain(150.0 - step))) / (2 * step)
     np.testing.assert_allclose(gradient, difference, rtol=1e-7)

@@ -617,7 +617,11 @@ _MISSION_KEYS = {
 
 @pytest.mark.parametrize(
     "mission_text, study_text",
-    [(DRAG_MISSION, DRAG_STUDY), (ECCENTRIC_MISSION, ECCENTRIC_STUDY)],
+    [
+        # The drag study compiles the drag forces: two minutes on two cores.
+        pytest.param(DRAG_MISSION, DRAG_STUDY, marks=pytest.mark.slow),
+        (ECCENTRIC_MISSION, ECCENTRIC_STUDY),
+    ],
     ids=["drag", "eccentric_inclined"],
 )
 def test_study_of_a_users_mission_from_one_command(tmp_path, mission_text, study_text):

@@ -4,7 +4,15 @@ import pathlib
 
 import pytest
 
-NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
+FOLDER = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
+# optimise_deployment.ipynb runs in tests/test_optimise.py, which also checks its result.
+# The Monte Carlo and reproduction notebooks take one to two minutes each: slow.
+SLOW = {"monte_carlo.ipynb", "reproduce_modi_misra.ipynb"}
+NOTEBOOKS = [
+    pytest.param(path, marks=pytest.mark.slow) if path.name in SLOW else path
+    for path in sorted(FOLDER.glob("*.ipynb"))
+    if path.name != "optimise_deployment.ipynb"
+]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)

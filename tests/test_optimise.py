@@ -411,6 +411,7 @@ def test_robust_objective_is_the_mean_over_the_batch(robust):
     assert abs(float(members[0]) - float(members[1])) > 1e-3 * abs(float(value))
 
 
+@pytest.mark.slow  # two minutes; tests/test_design.py runs the loop from the command line
 def test_optimiser_decreases_and_resumes(robust, tmp_path):
     problem, start, systems, value, _, _ = robust
     history = tmp_path / "history.jsonl"

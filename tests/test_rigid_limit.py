@@ -72,7 +72,11 @@ def _run(law, orbits, pitch0=0.0, stiffness=5e4):
     return times, np.asarray(result.pitch), rigid_pitch(law, times, pitch0)
 
 
-@pytest.mark.parametrize("stiffness, bound", [(5e5, 0.1), (5e4, 0.1)])
+@pytest.mark.parametrize(
+    "stiffness, bound",
+    # The stiffer tether's run takes a minute (more steps); the paper's EA is kept.
+    [pytest.param(5e5, 0.1, marks=pytest.mark.slow), (5e4, 0.1)],
+)
 def test_combination_deployment_matches_rigid_equation(stiffness, bound):
     law = jt.CombinationLaw(1e3, 5e-4, 10e3, 90e3)
     _, pitch, reference = _run(law, 6.0, stiffness=stiffness)

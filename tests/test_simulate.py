@@ -44,6 +44,7 @@ def test_vmap_over_laws_matches_loop():
     assert float(jnp.std(batched.pitch[:, -1])) > 1e-6
 
 
+@pytest.mark.slow  # a minute; test_vmap_over_laws_matches_loop checks the same batching
 def test_vmap_over_initial_states_matches_loop():
     pitches = jnp.linspace(-0.05, 0.05, 4)
     model = jt.ModalModel(SYSTEM, ORBIT, _law(5e-4))
@@ -119,6 +120,7 @@ def test_invalid_system_raises(kwargs, match):
         jt.TetherSystem.shuttle_subsatellite(**kwargs)
 
 
+@pytest.mark.slow  # a minute: the progress meter compiles the solve a second time
 def test_progress_bar_leaves_results_unchanged(capsys):
     # The bar is a host callback beside the solve; the numbers must not change.
     plain = jt.simulate(SYSTEM, ORBIT, _law(5e-4), duration=DURATION, num_saves=50)
