@@ -197,6 +197,20 @@ def test_saturations_are_respected():
 # -- gradients of closed-loop objectives ---------------------------------------------
 
 
+def _jacobian_against_central_differences(objective, gains):
+    """Forward-mode Jacobian of `objective`, checked column by column against central
+    differences with a step of 1e-4 of each gain (tolerances: the callers' comments)."""
+    jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
+    compiled = eqx.filter_jit(objective)
+    for index in range(gains.shape[0]):
+        step = 1e-4 * float(gains[index])
+        up = compiled(gains.at[index].add(step))
+        down = compiled(gains.at[index].add(-step))
+        central = np.asarray((up - down) / (2 * step))
+        np.testing.assert_allclose(jacobian[:, index], central, rtol=1e-5, atol=1e-12)
+    return jacobian
+
+
 @pytest.mark.slow  # passes; 81 s measured on the shared 2-core machine at load ~11
 def test_closed_loop_gradient_against_central_differences():
     # d(objective)/d(gains) by forward-mode differentiation through solve, against
@@ -223,14 +237,7 @@ def test_closed_loop_gradient_against_central_differences():
         )
 
     gains = jnp.array([0.5, 3.0])
-    jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
-    compiled = eqx.filter_jit(objective)
-    for index in range(2):
-        step = 1e-4 * float(gains[index])
-        up = compiled(gains.at[index].add(step))
-        down = compiled(gains.at[index].add(-step))
-        central = np.asarray((up - down) / (2 * step))
-        np.testing.assert_allclose(jacobian[:, index], central, rtol=1e-5, atol=1e-12)
+    jacobian = _jacobian_against_central_differences(objective, gains)
     assert np.all(np.abs(jacobian) > 0)  # every objective depends on both gains
 
 
@@ -260,14 +267,7 @@ def test_short_closed_loop_gradient_against_central_differences():
         return jnp.stack([jnp.mean(result.roll**2), result.length[-1], result.length_rate[-1]])
 
     gains = jnp.array([5.0, 1.0])
-    jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
-    compiled = eqx.filter_jit(objective)
-    for index in range(2):
-        step = 1e-4 * float(gains[index])
-        up = compiled(gains.at[index].add(step))
-        down = compiled(gains.at[index].add(-step))
-        central = np.asarray((up - down) / (2 * step))
-        np.testing.assert_allclose(jacobian[:, index], central, rtol=1e-5, atol=1e-12)
+    jacobian = _jacobian_against_central_differences(objective, gains)
     assert np.all(np.abs(jacobian) > 0)  # every objective depends on both parameters
 
 
