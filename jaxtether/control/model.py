@@ -7,7 +7,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ..deployment import AbstractDeploymentLaw, LengthHistory
 from ..models.base import AbstractModel, ModelOutputs
-from ..models.modal import AbstractGeneralisedForce, ModalModel
+from ..models.modal import AbstractGeneralisedForce, ModalModel, StaticEquilibrium
 from ..orbit import KeplerOrbit
 from ..system import TetherSystem
 from .base import AbstractFeedbackLaw, Observation, Reel, ReelLimits
@@ -132,6 +132,14 @@ class ClosedLoopModel(AbstractModel):
             LengthHistory(law.initial_length, law.initial_rate, law.initial_acceleration)
         )
         return modal.static_strain(t, pitch, roll)
+
+    def static_equilibrium(self, t, pitch=0.0, roll=0.0, out_of_plane=None) -> StaticEquilibrium:
+        """Eq. (P16) at the initial length, rate and the law's initial acceleration."""
+        law = self.law
+        modal = self.modal(
+            LengthHistory(law.initial_length, law.initial_rate, law.initial_acceleration)
+        )
+        return modal.static_equilibrium(t, pitch, roll, out_of_plane)
 
     def outputs(self, t, y) -> ModelOutputs:
         command, _, modal = self.control(t, y)

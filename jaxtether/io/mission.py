@@ -16,6 +16,7 @@ import tomllib
 from collections.abc import Callable
 from typing import Any
 
+import equinox as eqx
 import numpy as np
 import tomli_w
 
@@ -316,6 +317,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default=False,
             doc="add the drag equilibrium pitch (eqs. 10-11) at the initial length to pitch_deg",
         ),
+        "start_at_equilibrium": Key(
+            bool,
+            default=False,
+            doc="pitch, strain and B_n at the static equilibrium of eq. (P16), with roll "
+            "and A_n as given; pitch_deg and in_plane_m are added to it",
+        ),
         "in_plane_m": Key(list, default=[], allowed="a list of N numbers (B_n, m)"),
         "out_of_plane_m": Key(list, default=[], allowed="a list of N numbers (A_n, m)"),
     },
@@ -476,6 +483,17 @@ def _check_consistency(mission: dict) -> None:
         raise MissionError(
             "orbit.perigee_altitude_km: give exactly one of orbit.perigee_altitude_km or "
             "orbit.altitude_km (semi-major axis minus the equatorial radius)"
+        )
+    state = mission["initial_state"]
+    if state["start_at_equilibrium"] and state["start_at_reference"]:
+        raise MissionError(
+            "initial_state.start_at_equilibrium: give start_at_equilibrium or "
+            "start_at_reference, not both (the equilibrium already includes the drag pitch)"
+        )
+    if state["start_at_equilibrium"] and state["strain"] != "static":
+        raise MissionError(
+            "initial_state.strain: the equilibrium sets the strain; leave strain = 'static' "
+            "with start_at_equilibrium"
         )
     rate = "orbits_to_final" if "orbits_to_final" in mission["law"] else "rate_per_s"
     if "orbits_to_final" in mission["law"] and "rate_per_s" in mission["law"]:
@@ -702,7 +720,53 @@ def _build(table: dict) -> Mission:
         in_plane=state_table["in_plane_m"] or None,
         out_of_plane=state_table["out_of_plane_m"] or None,
     )
+    if state_table["start_at_equilibrium"]:
+        initial_state = _at_equilibrium(initial_state, system, orbit, law, forces, reel, limits)
     return Mission(table, system, orbit, law, initial_state, forces, reel, limits)
+
+
+def _at_equilibrium(offsets, system, orbit, law, forces, reel, limits):
+    """`offsets` (pitch, B_n) added to the static equilibrium of eq. (P16) at t = 0."""
+    from ..control import AbstractFeedbackLaw, ClosedLoopModel
+    from ..models.modal import ModalModel
+
+    if isinstance(law, AbstractFeedbackLaw):
+        model = ClosedLoopModel(system, orbit, law, forces, reel, limits)
+    else:
+        model = ModalModel(system, orbit, law, forces)
+    guess = 0.0
+    if forces:
+        from ..reference import reference_state
+
+        guess = float(reference_state(system, orbit, forces[0], float(law.initial_length)).pitch)
+    # Compiled: op by op, the Newton loop with its Jacobian takes minutes.
+    equilibrium = eqx.filter_jit(lambda m, *a: m.static_equilibrium(0.0, *a))(
+        model, guess, offsets.roll, offsets.out_of_plane if system.num_modes else None
+    )
+    residual = float(equilibrium.residual)
+    # Converged roots leave ~1e-15; 1e-9 separates them from a Newton iteration that
+    # wandered (no equilibrium near the straight tether's).
+    if not np.isfinite(residual) or residual > 1e-9:
+        raise MissionError(
+            "initial_state.start_at_equilibrium: no static equilibrium found near the "
+            f"straight tether's (residual {residual:.3g}); the loads may lay the tether "
+            "flat. Start from start_at_reference or a given pitch instead."
+        )
+    if abs(float(equilibrium.pitch)) >= np.pi / 2:
+        raise MissionError(
+            "initial_state.start_at_equilibrium: the equilibrium pitch is "
+            f"{np.rad2deg(float(equilibrium.pitch)):.1f} deg, beyond the horizontal."
+        )
+    return eqx.tree_at(
+        lambda s: (s.pitch, s.strain, s.in_plane),
+        offsets,
+        (
+            equilibrium.pitch + offsets.pitch,
+            equilibrium.strain,
+            equilibrium.in_plane + offsets.in_plane,
+        ),
+        is_leaf=lambda x: x is None,
+    )
 
 
 def _prescribed_law(kind: str, law_table: dict, orbit: KeplerOrbit):

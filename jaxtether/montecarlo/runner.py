@@ -104,12 +104,26 @@ def nominal_model(
 
 def pitch_offset(config: MonteCarloConfig) -> float:
     """The pitch (rad) that the mission adds to its `pitch_deg`: the drag equilibrium
-    of `initial_state.start_at_reference`, else 0."""
+    of `initial_state.start_at_reference` or the static equilibrium of
+    `start_at_equilibrium` (of the nominal mission), else 0."""
     mission = config.nominal
-    if not mission.table["initial_state"]["start_at_reference"]:
+    table = mission.table["initial_state"]
+    if not (table["start_at_reference"] or table["start_at_equilibrium"]):
         return 0.0
-    given = np.deg2rad(mission.table["initial_state"]["pitch_deg"])
+    given = np.deg2rad(table["pitch_deg"])
     return float(mission.initial_state.pitch) - float(given)
+
+
+def in_plane_offset(config: MonteCarloConfig) -> tuple[float, ...]:
+    """The $B_n$ (m) that the mission adds to its `in_plane_m`: the bow of the static
+    equilibrium of `initial_state.start_at_equilibrium` (nominal mission), else zeros."""
+    mission = config.nominal
+    table = mission.table["initial_state"]
+    modes = mission.system.num_modes
+    if not table["start_at_equilibrium"]:
+        return (0.0,) * modes
+    given = np.asarray(table["in_plane_m"] or np.zeros(modes), dtype=float)
+    return tuple(float(b) for b in np.asarray(mission.initial_state.in_plane) - given)
 
 
 def trace_indices(config: MonteCarloConfig) -> tuple[int, ...]:
@@ -175,10 +189,12 @@ def _summarise(result: SimulationResult, traces: tuple[int, ...], model=None):
 
 @eqx.filter_jit
 def _run_batch(
-    model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces, offset
+    model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces, offsets
 ):
     def one(run_inputs):
-        run_model, run_state = apply_inputs(model, state, run_inputs, pitch_offset=offset)
+        run_model, run_state = apply_inputs(
+            model, state, run_inputs, pitch_offset=offsets[0], in_plane_offset=offsets[1]
+        )
         result = solve(
             run_model,
             run_state,
@@ -332,7 +348,7 @@ def simulate_runs(
         max_steps=simulation["max_steps"],
         solver=SOLVERS[config.solver](),
         traces=trace_indices(config),
-        offset=pitch_offset(config),
+        offsets=(pitch_offset(config), in_plane_offset(config)),
     )
     arguments = (
         model,

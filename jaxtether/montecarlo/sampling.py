@@ -170,13 +170,16 @@ def apply_inputs(
     state: TetherState,
     inputs: Mapping[str, Float[Array, ""]],
     pitch_offset: float = 0.0,
+    in_plane_offset: tuple[float, ...] = (),
 ) -> tuple[ModalModel | LinearisedModel, TetherState]:
     """The nominal `model` and `state` with the drawn `inputs` (scalars) put in.
 
     A draw replaces the mission's value of the same key (converted to SI: degrees to
     radians). `pitch_offset` (rad) is added to a drawn pitch: the drag equilibrium pitch
     of a mission with `initial_state.start_at_reference`, which the mission adds to its
-    `pitch_deg` too. Works on traced values (under `jax.vmap`): every input is an array
+    `pitch_deg` too (or the static equilibrium's of `start_at_equilibrium`), and
+    `in_plane_offset` (m, one per mode) to a drawn $B_n$: the equilibrium's bow. Works on
+    traced values (under `jax.vmap`): every input is an array
     field.
     """
     linearised = model if isinstance(model, LinearisedModel) else None
@@ -213,7 +216,10 @@ def apply_inputs(
         amplitudes = getattr(state, field)
         for n in range(1, state.num_modes + 1):
             if column(n) in inputs:
-                amplitudes = amplitudes.at[n - 1].set(inputs[column(n)])
+                value = inputs[column(n)]
+                if field == "in_plane" and in_plane_offset and in_plane_offset[n - 1] != 0.0:
+                    value = value + in_plane_offset[n - 1]
+                amplitudes = amplitudes.at[n - 1].set(value)
         replacements[field] = amplitudes
     for name, value in replacements.items():
         state = eqx.tree_at(lambda s, n=name: getattr(s, n), state, value)
