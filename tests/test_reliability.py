@@ -645,9 +645,16 @@ def test_fuzz_run_validation_gives_a_mission_or_one_line(tmp_path, capsys, monke
 
 
 # -- kill -9 during a rerun into the same --out -------------------------------------------------
+#
+# Every command writes its outputs atomically and its summary JSON last, naming the
+# files with their SHA-256; a set is complete exactly when those digests match. Each
+# loop below runs a command to completion, then reruns it into the same --out again and
+# again, killing it (SIGKILL) at a random moment of the rerun, and checks after every
+# kill that no set of outputs looks complete without being so. A last uninterrupted
+# rerun must then leave a complete set: the kills never wedge the directory.
 
 
-def _check_sets(out: pathlib.Path) -> str:
+def _check_run_outputs(out: pathlib.Path, name: str = "tiny") -> str:
     """'complete', 'incomplete' or 'empty'; fails on a set that looks complete but is not."""
     summaries = list(out.glob("*.json"))
     if not summaries:
@@ -659,7 +666,7 @@ def _check_sets(out: pathlib.Path) -> str:
             state = "incomplete"
             continue
         # The digests match: the files must be the run the summary describes.
-        table = np.loadtxt(out / "tiny.csv", delimiter=",", skiprows=1, ndmin=2)
+        table = np.loadtxt(out / f"{name}.csv", delimiter=",", skiprows=1, ndmin=2)
         assert table.shape[0] == summary["num_saves"], path
         assert table[-1, 0] == pytest.approx(summary["duration_s"], rel=1e-9), path
         assert np.isclose(
@@ -668,60 +675,187 @@ def _check_sets(out: pathlib.Path) -> str:
     return state
 
 
-def _kill_loop(tmp_path, kills: int, seed: int = 0):
+def _check_study(out: pathlib.Path, num_runs: int = 4) -> str:
+    """The Monte Carlo report: complete only with every run in summary.parquet."""
+    import pandas as pd
+
+    path = out / "statistics.json"
+    if not path.exists():
+        return "empty"
+    statistics = json.loads(path.read_text())
+    if safety.verify_digests(statistics["files"], out):
+        return "incomplete"
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert sorted(summary["run"]) == list(range(num_runs))
+    assert statistics["outcomes"]["runs"] == num_runs
+    return "complete"
+
+
+def _check_design(out: pathlib.Path) -> str:
+    """The design's summary: complete only with a replayable optimised.toml."""
+    path = out / "summary.json"
+    if not path.exists():
+        return "empty"
+    summary = json.loads(path.read_text())
+    if safety.verify_digests(summary["files"], out):
+        return "incomplete"
+    assert "optimised.toml" in summary["files"]
+    mission = load_mission(out / "optimised.toml")
+    np.testing.assert_allclose(
+        np.asarray(mission.law.coefficients), summary["parameters"], rtol=1e-12
+    )
+    return "complete"
+
+
+def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.05)):
+    """Run `commands` in turn into `tmp_path / "out"`, killing `kills` reruns.
+
+    A kill lands at a uniform fraction `window` of one warm run's wall time (the writes
+    come at the end of a run, so the window leans late). Returns the states `check`
+    reported after each kill.
+    """
     random = np.random.default_rng(seed)
     environment = dict(os.environ, JAXTETHER_CACHE_DIR=str(tmp_path / "cache"))
-    # Two missions whose outputs differ (their durations), run in turn. The duration is
-    # traced, so both share one compilation, cached in JAXTETHER_CACHE_DIR.
-    missions = [
-        _tiny(tmp_path, duration=20.0, name="a.toml"),
-        _tiny(tmp_path, duration=30.0, name="b.toml"),
-    ]
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "jaxtether.cli", "run"]
-    # A full run of each: the first compiles, the second (a cache hit) times one run.
-    subprocess.run(
-        [*command, str(missions[0]), "--out", str(out)],
-        env=environment,
-        check=True,
-        capture_output=True,
-    )
-    start = time.perf_counter()
-    subprocess.run(
-        [*command, str(missions[1]), "--out", str(out)],
-        env=environment,
-        check=True,
-        capture_output=True,
-    )
-    span = time.perf_counter() - start
-    assert _check_sets(out) == "complete"
+
+    def full(arguments):
+        subprocess.run(
+            [*arguments, "--out", str(out)], env=environment, check=True, capture_output=True
+        )
+
+    # A full run of each: the first compiles into the cache, the last times a warm run.
+    for arguments in commands:
+        start = time.perf_counter()
+        full(arguments)
+        span = time.perf_counter() - start
+    assert check(out) == "complete"
     states = []
     for attempt in range(kills):
         process = subprocess.Popen(
-            [*command, str(missions[attempt % 2]), "--out", str(out)],
+            [*commands[attempt % len(commands)], "--out", str(out)],
             env=environment,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
         try:
-            process.wait(timeout=float(random.uniform(0.6, 1.05)) * span)
+            process.wait(timeout=float(random.uniform(*window)) * span)
         except subprocess.TimeoutExpired:
             process.kill()  # SIGKILL
             process.wait()
-        states.append(_check_sets(out))
+        states.append(check(out))
+    full(commands[-1])
+    assert check(out) == "complete"
     return states
 
 
+def _run_commands(tmp_path):
+    # Two missions whose outputs differ (their durations), run in turn. The duration is
+    # traced, so both share one compilation, cached in JAXTETHER_CACHE_DIR.
+    command = [sys.executable, "-m", "jaxtether.cli", "run"]
+    return [
+        [*command, str(_tiny(tmp_path, duration=20.0, name="a.toml"))],
+        [*command, str(_tiny(tmp_path, duration=30.0, name="b.toml"))],
+    ]
+
+
 def test_kill_during_rerun_never_leaves_a_false_complete_set(tmp_path):
-    # Two kills only (each run is a fresh Python process importing JAX); the 24-kill
-    # variant below is marked slow.
-    states = _kill_loop(tmp_path, kills=2)
+    # Two kills only (each run is a fresh Python process importing JAX); the 20-kill
+    # variants of every command below are marked slow.
+    states = _kill_loop(tmp_path, _run_commands(tmp_path), _check_run_outputs, kills=2)
     assert len(states) == 2
 
 
-@pytest.mark.slow
-def test_kill_during_rerun_20_times(tmp_path):
-    states = _kill_loop(tmp_path, kills=24, seed=1)
+def _assert_kills_landed_inside_and_outside_the_writes(states):
     # The kills must land both inside the writes and outside them for the test to mean
     # anything: some sets end complete, some are left visibly incomplete or empty.
-    assert "complete" in states
+    assert "complete" in states, states
+    assert set(states) - {"complete"}, states
+
+
+@pytest.mark.slow
+def test_kill_run_20_times(tmp_path):
+    states = _kill_loop(tmp_path, _run_commands(tmp_path), _check_run_outputs, kills=24, seed=1)
+    _assert_kills_landed_inside_and_outside_the_writes(states)
+
+
+@pytest.mark.slow
+def test_kill_reproduce_20_times(tmp_path):
+    # The paper's Fig. 2(a) at N = 0 and two save counts, so the two reruns differ.
+    command = [sys.executable, "-m", "jaxtether.cli", "reproduce", "fig2a", "--num-modes", "0"]
+    commands = [[*command, "--saves", "101"], [*command, "--saves", "201"]]
+    states = _kill_loop(
+        tmp_path, commands, lambda out: _check_run_outputs(out, "fig2a"), kills=20, seed=2
+    )
+    _assert_kills_landed_inside_and_outside_the_writes(states)
+
+
+@pytest.mark.slow
+def test_kill_montecarlo_20_times(tmp_path):
+    # The study of the resume tests above (four runs in two chunks): a rerun resumes
+    # what the killed one left, so kills land in the chunks as well as in the report.
+    from jaxtether.io.mission import dumps_mission, resolve_mission, with_overrides
+
+    mission = with_overrides(
+        resolve_mission("fig2a"), {"simulation.orbits": 0.01, "simulation.max_steps": 4000}
+    )
+    (tmp_path / "fig2a_short.toml").write_text(dumps_mission(mission))
+    config = tmp_path / "study.toml"
+    config.write_text(MONTECARLO)
+    command = [sys.executable, "-m", "jaxtether.cli", "montecarlo", str(config), "--no-progress"]
+    states = _kill_loop(tmp_path, [command], _check_study, kills=20, seed=3, window=(0.2, 1.05))
+    _assert_kills_landed_inside_and_outside_the_writes(states)
+
+
+DESIGN_MISSION = """
+[system]
+num_modes = 1
+
+[orbit]
+altitude_km = 220.0
+
+[law]
+type = "combination"
+initial_length_km = 1.0
+rate_per_s = 1e-3
+first_switch_length_km = 1.3
+second_switch_length_km = 2.0
+
+[simulation]
+duration_s = 600.0
+num_saves = 61
+"""
+
+DESIGN = """
+mission = "mine.toml"
+
+[design]
+num_saves = 61
+rtol = 1e-7
+
+[verify]
+num_modes = 1
+rtol = 1e-8
+
+[law]
+family = "chebyshev_rate"
+final_length_km = 1.6
+deadline_s = 500.0
+num_coefficients = 2
+
+[objective]
+peak_pitch = 1.0
+peak_b1 = 0.05
+
+[optimiser]
+iterations = 2
+"""
+
+
+@pytest.mark.slow
+def test_kill_optimise_20_times(tmp_path):
+    # A two-iteration design of a small user mission; a rerun resumes its history.
+    (tmp_path / "mine.toml").write_text(DESIGN_MISSION)
+    (tmp_path / "design.toml").write_text(DESIGN)
+    command = [sys.executable, "-m", "jaxtether.cli", "optimise", str(tmp_path / "design.toml")]
+    states = _kill_loop(tmp_path, [command], _check_design, kills=20, seed=4, window=(0.2, 1.05))
+    _assert_kills_landed_inside_and_outside_the_writes(states)

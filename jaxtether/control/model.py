@@ -133,13 +133,13 @@ class ClosedLoopModel(AbstractModel):
         )
         return modal.static_strain(t, pitch, roll)
 
-    def static_equilibrium(self, t, pitch=0.0, roll=0.0, out_of_plane=None) -> StaticEquilibrium:
+    def static_equilibrium(self, t, pitch=0.0) -> StaticEquilibrium:
         """Eq. (P16) at the initial length, rate and the law's initial acceleration."""
         law = self.law
         modal = self.modal(
             LengthHistory(law.initial_length, law.initial_rate, law.initial_acceleration)
         )
-        return modal.static_equilibrium(t, pitch, roll, out_of_plane)
+        return modal.static_equilibrium(t, pitch)
 
     def outputs(self, t, y) -> ModelOutputs:
         command, _, modal = self.control(t, y)

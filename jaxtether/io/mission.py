@@ -320,8 +320,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "start_at_equilibrium": Key(
             bool,
             default=False,
-            doc="pitch, strain and B_n at the static equilibrium of eq. (P16), with roll "
-            "and A_n as given; pitch_deg and in_plane_m are added to it",
+            doc="start at rest at the static equilibrium of eq. (P16); pitch_deg, "
+            "roll_deg, in_plane_m and out_of_plane_m are added to it",
         ),
         "in_plane_m": Key(list, default=[], allowed="a list of N numbers (B_n, m)"),
         "out_of_plane_m": Key(list, default=[], allowed="a list of N numbers (A_n, m)"),
@@ -725,8 +725,15 @@ def _build(table: dict) -> Mission:
     return Mission(table, system, orbit, law, initial_state, forces, reel, limits)
 
 
+@eqx.filter_jit
+def _static_equilibrium(model, guess):
+    # Compiled (once per model structure): op by op, the Newton loop with its Jacobian
+    # takes minutes.
+    return model.static_equilibrium(0.0, guess)
+
+
 def _at_equilibrium(offsets, system, orbit, law, forces, reel, limits):
-    """`offsets` (pitch, B_n) added to the static equilibrium of eq. (P16) at t = 0."""
+    """`offsets` (pitch, roll, A_n, B_n) added to the static equilibrium (eq. P16) at t = 0."""
     from ..control import AbstractFeedbackLaw, ClosedLoopModel
     from ..models.modal import ModalModel
 
@@ -739,10 +746,7 @@ def _at_equilibrium(offsets, system, orbit, law, forces, reel, limits):
         from ..reference import reference_state
 
         guess = float(reference_state(system, orbit, forces[0], float(law.initial_length)).pitch)
-    # Compiled: op by op, the Newton loop with its Jacobian takes minutes.
-    equilibrium = eqx.filter_jit(lambda m, *a: m.static_equilibrium(0.0, *a))(
-        model, guess, offsets.roll, offsets.out_of_plane if system.num_modes else None
-    )
+    equilibrium = _static_equilibrium(model, guess)
     residual = float(equilibrium.residual)
     # Converged roots leave ~1e-15; 1e-9 separates them from a Newton iteration that
     # wandered (no equilibrium near the straight tether's).
@@ -752,17 +756,21 @@ def _at_equilibrium(offsets, system, orbit, law, forces, reel, limits):
             f"straight tether's (residual {residual:.3g}); the loads may lay the tether "
             "flat. Start from start_at_reference or a given pitch instead."
         )
-    if abs(float(equilibrium.pitch)) >= np.pi / 2:
-        raise MissionError(
-            "initial_state.start_at_equilibrium: the equilibrium pitch is "
-            f"{np.rad2deg(float(equilibrium.pitch)):.1f} deg, beyond the horizontal."
-        )
+    for name in ("pitch", "roll"):
+        angle = float(getattr(equilibrium, name))
+        if abs(angle) >= np.pi / 2:
+            raise MissionError(
+                f"initial_state.start_at_equilibrium: the equilibrium {name} is "
+                f"{np.rad2deg(angle):.1f} deg, beyond the horizontal."
+            )
     return eqx.tree_at(
-        lambda s: (s.pitch, s.strain, s.in_plane),
+        lambda s: (s.pitch, s.roll, s.strain, s.out_of_plane, s.in_plane),
         offsets,
         (
             equilibrium.pitch + offsets.pitch,
+            equilibrium.roll + offsets.roll,
             equilibrium.strain,
+            equilibrium.out_of_plane + offsets.out_of_plane,
             equilibrium.in_plane + offsets.in_plane,
         ),
         is_leaf=lambda x: x is None,

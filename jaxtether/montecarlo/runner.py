@@ -114,16 +114,24 @@ def pitch_offset(config: MonteCarloConfig) -> float:
     return float(mission.initial_state.pitch) - float(given)
 
 
-def in_plane_offset(config: MonteCarloConfig) -> tuple[float, ...]:
-    """The $B_n$ (m) that the mission adds to its `in_plane_m`: the bow of the static
-    equilibrium of `initial_state.start_at_equilibrium` (nominal mission), else zeros."""
+def equilibrium_offsets(config: MonteCarloConfig) -> tuple:
+    """`(roll, out_of_plane, in_plane)` that the mission adds to its `roll_deg` (rad),
+    `out_of_plane_m` and `in_plane_m` (m, one per mode): the static equilibrium of
+    `initial_state.start_at_equilibrium` (nominal mission), else zeros."""
     mission = config.nominal
     table = mission.table["initial_state"]
     modes = mission.system.num_modes
     if not table["start_at_equilibrium"]:
-        return (0.0,) * modes
-    given = np.asarray(table["in_plane_m"] or np.zeros(modes), dtype=float)
-    return tuple(float(b) for b in np.asarray(mission.initial_state.in_plane) - given)
+        return 0.0, (0.0,) * modes, (0.0,) * modes
+    state = mission.initial_state
+
+    def given(key):
+        return np.asarray(table[key] or np.zeros(modes), dtype=float)
+
+    roll = float(state.roll) - float(np.deg2rad(table["roll_deg"]))
+    out_of_plane = np.asarray(state.out_of_plane) - given("out_of_plane_m")
+    in_plane = np.asarray(state.in_plane) - given("in_plane_m")
+    return roll, tuple(float(a) for a in out_of_plane), tuple(float(b) for b in in_plane)
 
 
 def trace_indices(config: MonteCarloConfig) -> tuple[int, ...]:
@@ -192,8 +200,15 @@ def _run_batch(
     model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces, offsets
 ):
     def one(run_inputs):
+        roll, out_of_plane, in_plane = offsets[1]
         run_model, run_state = apply_inputs(
-            model, state, run_inputs, pitch_offset=offsets[0], in_plane_offset=offsets[1]
+            model,
+            state,
+            run_inputs,
+            pitch_offset=offsets[0],
+            roll_offset=roll,
+            out_of_plane_offset=out_of_plane,
+            in_plane_offset=in_plane,
         )
         result = solve(
             run_model,
@@ -348,7 +363,7 @@ def simulate_runs(
         max_steps=simulation["max_steps"],
         solver=SOLVERS[config.solver](),
         traces=trace_indices(config),
-        offsets=(pitch_offset(config), in_plane_offset(config)),
+        offsets=(pitch_offset(config), equilibrium_offsets(config)),
     )
     arguments = (
         model,

@@ -170,6 +170,8 @@ def apply_inputs(
     state: TetherState,
     inputs: Mapping[str, Float[Array, ""]],
     pitch_offset: float = 0.0,
+    roll_offset: float = 0.0,
+    out_of_plane_offset: tuple[float, ...] = (),
     in_plane_offset: tuple[float, ...] = (),
 ) -> tuple[ModalModel | LinearisedModel, TetherState]:
     """The nominal `model` and `state` with the drawn `inputs` (scalars) put in.
@@ -177,10 +179,10 @@ def apply_inputs(
     A draw replaces the mission's value of the same key (converted to SI: degrees to
     radians). `pitch_offset` (rad) is added to a drawn pitch: the drag equilibrium pitch
     of a mission with `initial_state.start_at_reference`, which the mission adds to its
-    `pitch_deg` too (or the static equilibrium's of `start_at_equilibrium`), and
-    `in_plane_offset` (m, one per mode) to a drawn $B_n$: the equilibrium's bow. Works on
-    traced values (under `jax.vmap`): every input is an array
-    field.
+    `pitch_deg` too (or the static equilibrium's of `start_at_equilibrium`);
+    `roll_offset` (rad), `out_of_plane_offset` and `in_plane_offset` (m, one per mode) to
+    a drawn roll, $A_n$, $B_n$: the rest of that equilibrium. Works on traced values
+    (under `jax.vmap`): every input is an array field.
     """
     linearised = model if isinstance(model, LinearisedModel) else None
     modal = model.nonlinear if isinstance(model, LinearisedModel) else model
@@ -212,13 +214,17 @@ def apply_inputs(
             replacements[field] = jnp.deg2rad(inputs[name])
     if "pitch" in replacements and pitch_offset != 0.0:
         replacements["pitch"] = replacements["pitch"] + pitch_offset
+    if "roll" in replacements and roll_offset != 0.0:
+        replacements["roll"] = replacements["roll"] + roll_offset
+    mode_offsets = {"out_of_plane": out_of_plane_offset, "in_plane": in_plane_offset}
     for field, column in (("in_plane", in_plane_column), ("out_of_plane", out_of_plane_column)):
         amplitudes = getattr(state, field)
         for n in range(1, state.num_modes + 1):
             if column(n) in inputs:
                 value = inputs[column(n)]
-                if field == "in_plane" and in_plane_offset and in_plane_offset[n - 1] != 0.0:
-                    value = value + in_plane_offset[n - 1]
+                offset = mode_offsets[field]
+                if offset and offset[n - 1] != 0.0:
+                    value = value + offset[n - 1]
                 amplitudes = amplitudes.at[n - 1].set(value)
         replacements[field] = amplitudes
     for name, value in replacements.items():

@@ -44,16 +44,18 @@ def coordinate_scales(num_modes: int) -> np.ndarray:
 
 
 class StaticEquilibrium(eqx.Module):
-    """The in-plane static equilibrium of `AbstractModalModel.static_equilibrium` (eq. P16).
+    """The static equilibrium of `AbstractModalModel.static_equilibrium` (eq. P16).
 
-    **Fields:** `pitch` (rad), `strain` (dimensionless), `in_plane` ($B_n$, m), and
-    `residual`: the largest remaining acceleration of pitch, strain and $B_n$ per
+    **Fields:** `pitch`, `roll` (rad), `strain` (dimensionless), `out_of_plane` ($A_n$,
+    m), `in_plane` ($B_n$, m), and `residual`: the largest remaining acceleration per
     $\\Omega^2$, in units of 1 rad, the gravity-gradient strain and the length (about
     1e-15 at a converged root).
     """
 
     pitch: Float[Array, ""]
+    roll: Float[Array, ""]
     strain: Float[Array, ""]
+    out_of_plane: Float[Array, " modes"]
     in_plane: Float[Array, " modes"]
     residual: Float[Array, ""]
 
@@ -250,21 +252,15 @@ class AbstractModalModel(AbstractModel):
         scaled = jax.lax.fori_loop(0, _STRAIN_NEWTON_STEPS, newton, jnp.asarray(1.0))
         return scaled * rough
 
-    def static_equilibrium(
-        self,
-        t: ArrayLike,
-        pitch: ArrayLike = 0.0,
-        roll: ArrayLike = 0.0,
-        out_of_plane: ArrayLike | None = None,
-    ) -> StaticEquilibrium:
-        """The in-plane static equilibrium at time `t`, all rates zero (eq. P16).
+    def static_equilibrium(self, t: ArrayLike, pitch: ArrayLike = 0.0) -> StaticEquilibrium:
+        """The static equilibrium at time `t`, all rates zero (eq. P16).
 
-        Pitch $\\alpha$, strain $\\epsilon$ and the in-plane modes $B_n$ at which their
-        accelerations vanish: the tidal, drag and reel-acceleration loads balanced by the
-        tether's tension and its bow. The roll $\\gamma$ = `roll` (rad) and the
-        out-of-plane modes $A_n$ = `out_of_plane` (m; default zeros) are held as given.
-        `pitch` (rad) is the starting guess: the drag equilibrium of eqs. (10)-(11) of a
-        straight rigid tether (`jaxtether.reference.reference_state`) is a good one.
+        Pitch $\\alpha$, roll $\\gamma$, strain $\\epsilon$ and the modes $A_n$, $B_n$ at
+        which every acceleration vanishes: the tidal, drag and reel-acceleration loads
+        balanced by the tether's tension and its bow (in the orbital plane from the
+        along-track wind, out of it from the rotating air's cross wind). `pitch` (rad)
+        is the starting guess: the drag equilibrium of eqs. (10)-(11) of a straight rigid
+        tether (`jaxtether.reference.reference_state`) is a good one.
 
         Newton's method with the Jacobian by forward-mode differentiation, a fixed
         number of steps (one compiled loop body; works under `jax.jit` and `jax.vmap`).
@@ -276,34 +272,35 @@ class AbstractModalModel(AbstractModel):
         n = system.num_coordinates
         values, _ = self.prescribed(t)
         rough = gravity_gradient_strain(system, self.orbit.mean_motion, values.length)
-        # Unknowns in O(1) units: pitch (rad), strain / rough estimate, B_n / L.
-        free = np.concatenate([[0, 2], 3 + num_modes + np.arange(num_modes)])
+        # Unknowns in O(1) units: angles (rad), strain / rough estimate, A_n and B_n / L.
+        one = jnp.ones_like(rough)
         units = jnp.concatenate(
-            [jnp.stack([jnp.ones_like(rough), rough]), jnp.full(num_modes, values.length)]
+            [jnp.stack([one, one, rough]), jnp.full(2 * num_modes, values.length)]
         )
-        base = jnp.zeros(n).at[1].set(roll)
-        if out_of_plane is not None and num_modes:
-            base = base.at[3 : 3 + num_modes].set(jnp.asarray(out_of_plane))
-        # Accelerations per Omega^2 in the same units: rad, strain / rough, B / L.
-        accel_units = units * self.orbit.mean_motion**2
+        # Accelerations per Omega^2 in the same units.
+        acceleration_units = units * self.orbit.mean_motion**2
 
         def residual(x):
-            q = base.at[free].set(x * units)
-            return self.accelerations(t, q, jnp.zeros(n))[free] / accel_units
+            return self.accelerations(t, x * units, jnp.zeros(n)) / acceleration_units
 
         def newton(_, x):
             jacobian = jax.jacfwd(residual)(x)
             return x - jnp.linalg.solve(jacobian, residual(x))
 
-        # From the guess, the rough strain and a straight tether, Newton converges
-        # quadratically: the Fig. 4 tether at 100 km under drag (B_1 = 289 m,
-        # B_2 = -335 m at N = 2) reaches round-off in 5 steps; 12 leave a margin.
-        start = jnp.concatenate([jnp.stack([jnp.asarray(pitch, float), 1.0]), jnp.zeros(num_modes)])
+        # From the guess, zero roll, the rough strain and a straight tether, Newton
+        # converges quadratically: the Fig. 4 tether at 100 km under drag (N = 2: B_1 =
+        # 288 m, B_2 = -335 m, A_1 = -17 m, A_2 = 20 m) reaches round-off in 5 steps;
+        # 12 leave a margin.
+        start = jnp.concatenate(
+            [jnp.stack([jnp.asarray(pitch, float), 0.0 * one, one]), jnp.zeros(2 * num_modes)]
+        )
         x = jax.lax.fori_loop(0, _EQUILIBRIUM_NEWTON_STEPS, newton, start)
         q = x * units
         return StaticEquilibrium(
             pitch=q[0],
-            strain=q[1],
-            in_plane=q[2:],
+            roll=q[1],
+            strain=q[2],
+            out_of_plane=q[3 : 3 + num_modes],
+            in_plane=q[3 + num_modes :],
             residual=jnp.max(jnp.abs(residual(x))),
         )
