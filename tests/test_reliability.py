@@ -707,12 +707,13 @@ def _check_design(out: pathlib.Path) -> str:
     return "complete"
 
 
-def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.05)):
+def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.3)):
     """Run `commands` in turn into `tmp_path / "out"`, killing `kills` reruns.
 
-    A kill lands at a uniform fraction `window` of one warm run's wall time (the writes
-    come at the end of a run, so the window leans late). Returns the states `check`
-    reported after each kill.
+    A kill lands at a uniform fraction `window` of one warm run's wall time: the writes
+    come at the end of a run, so the window leans late, and it reaches past the end so
+    that about a third of the reruns finish (a complete set must then be recognised).
+    Returns the states `check` reported after each kill.
     """
     random = np.random.default_rng(seed)
     environment = dict(os.environ, JAXTETHER_CACHE_DIR=str(tmp_path / "cache"))
@@ -802,7 +803,7 @@ def test_kill_montecarlo_20_times(tmp_path):
     config = tmp_path / "study.toml"
     config.write_text(MONTECARLO)
     command = [sys.executable, "-m", "jaxtether.cli", "montecarlo", str(config), "--no-progress"]
-    states = _kill_loop(tmp_path, [command], _check_study, kills=20, seed=3, window=(0.2, 1.05))
+    states = _kill_loop(tmp_path, [command], _check_study, kills=20, seed=3, window=(0.2, 1.3))
     _assert_kills_landed_inside_and_outside_the_writes(states)
 
 
@@ -857,5 +858,5 @@ def test_kill_optimise_20_times(tmp_path):
     (tmp_path / "mine.toml").write_text(DESIGN_MISSION)
     (tmp_path / "design.toml").write_text(DESIGN)
     command = [sys.executable, "-m", "jaxtether.cli", "optimise", str(tmp_path / "design.toml")]
-    states = _kill_loop(tmp_path, [command], _check_design, kills=20, seed=4, window=(0.2, 1.05))
+    states = _kill_loop(tmp_path, [command], _check_design, kills=20, seed=4, window=(0.2, 1.3))
     _assert_kills_landed_inside_and_outside_the_writes(states)
