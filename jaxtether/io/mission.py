@@ -748,8 +748,9 @@ def _at_equilibrium(offsets, system, orbit, law, forces, reel, limits):
         guess = float(reference_state(system, orbit, forces[0], float(law.initial_length)).pitch)
     equilibrium = _static_equilibrium(model, guess)
     residual = float(equilibrium.residual)
-    # Converged roots leave ~1e-15; 1e-9 separates them from a Newton iteration that
-    # wandered (no equilibrium near the straight tether's).
+    # Converged roots leave ~1e-14 (3e-14 for the Fig. 4 tether at N = 4); 1e-9
+    # separates them from a Newton iteration that wandered (no equilibrium near the
+    # straight tether's).
     if not np.isfinite(residual) or residual > 1e-9:
         raise MissionError(
             "initial_state.start_at_equilibrium: no static equilibrium found near the "

@@ -49,7 +49,7 @@ class StaticEquilibrium(eqx.Module):
     **Fields:** `pitch`, `roll` (rad), `strain` (dimensionless), `out_of_plane` ($A_n$,
     m), `in_plane` ($B_n$, m), and `residual`: the largest remaining acceleration per
     $\\Omega^2$, in units of 1 rad, the gravity-gradient strain and the length (about
-    1e-15 at a converged root).
+    1e-14 at a converged root).
     """
 
     pitch: Float[Array, ""]
