@@ -707,13 +707,29 @@ def _check_design(out: pathlib.Path) -> str:
     return "complete"
 
 
+def _temporaries(out: pathlib.Path) -> set:
+    return set(out.rglob(".*.tmp")) if out.exists() else set()
+
+
+def _wait_for_a_write(process, out: pathlib.Path, before: set, limit: float) -> None:
+    """Until a temporary file that was not in `before` appears under `out` (an atomic
+    write of `process` under way; killed runs leave theirs behind), `process` ends, or
+    `limit` seconds pass."""
+    deadline = time.perf_counter() + limit
+    while process.poll() is None and time.perf_counter() < deadline:
+        if _temporaries(out) - before:
+            return
+        time.sleep(0.002)
+
+
 def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.3)):
     """Run `commands` in turn into `tmp_path / "out"`, killing `kills` reruns.
 
-    A kill lands at a uniform fraction `window` of one warm run's wall time: the writes
-    come at the end of a run, so the window leans late, and it reaches past the end so
-    that about a third of the reruns finish (a complete set must then be recognised).
-    Returns the states `check` reported after each kill.
+    Every other kill lands at a uniform fraction `window` of one warm run's wall time
+    (it reaches past the end, so that some reruns finish and a complete set must then be
+    recognised); the others land inside a write: as soon as a temporary file of an
+    atomic write appears in `--out`, after a further 0-20 ms. Returns the states `check`
+    reported after each kill.
     """
     random = np.random.default_rng(seed)
     environment = dict(os.environ, JAXTETHER_CACHE_DIR=str(tmp_path / "cache"))
@@ -732,17 +748,24 @@ def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6
     assert check(out) == "complete"
     states = []
     for attempt in range(kills):
+        before = _temporaries(out)
         process = subprocess.Popen(
             [*commands[attempt % len(commands)], "--out", str(out)],
             env=environment,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        try:
-            process.wait(timeout=float(random.uniform(*window)) * span)
-        except subprocess.TimeoutExpired:
+        if attempt % 2:
+            _wait_for_a_write(process, out, before, limit=3.0 * span)
+            time.sleep(float(random.uniform(0.0, 0.02)))
+        else:
+            try:
+                process.wait(timeout=float(random.uniform(*window)) * span)
+            except subprocess.TimeoutExpired:
+                pass
+        if process.poll() is None:
             process.kill()  # SIGKILL
-            process.wait()
+        process.wait()
         states.append(check(out))
     full(commands[-1])
     assert check(out) == "complete"
