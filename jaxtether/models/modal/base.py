@@ -1,4 +1,4 @@
-"""What the nonlinear and the linearised modal models share (docs/physics.md, eqs. P1-P15).
+"""What the nonlinear and the linearised modal models share (docs/physics.md, eqs. P1-P16).
 
 Lagrange's equations with $L(t)$ and the orbit given (docs/physics.md, eq. P12):
 $M(q, t)\\,\\ddot q = \\partial\\mathcal L/\\partial q + Q
