@@ -8,6 +8,7 @@ N = 0 or 1, a few seconds of flight) so that the file runs in well under a minut
 import json
 import os
 import pathlib
+import shutil
 import string
 import subprocess
 import sys
@@ -722,13 +723,17 @@ def _wait_for_a_write(process, out: pathlib.Path, before: set, limit: float) -> 
         time.sleep(0.002)
 
 
-def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.3)):
+def _kill_loop(
+    tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6, 1.3), fresh_every=None
+):
     """Run `commands` in turn into `tmp_path / "out"`, killing `kills` reruns.
 
     Every other kill lands at a uniform fraction `window` of one warm run's wall time
     (it reaches past the end, so that some reruns finish and a complete set must then be
     recognised); the others land inside a write: as soon as a temporary file of an
-    atomic write appears in `--out`, after a further 0-20 ms. Returns the states `check`
+    atomic write appears in `--out`, after a further 0-20 ms. With `fresh_every`, every
+    that many kills `--out` is emptied first, so that the reruns that follow resume a
+    study from its start instead of rewriting a finished one. Returns the states `check`
     reported after each kill.
     """
     random = np.random.default_rng(seed)
@@ -748,6 +753,8 @@ def _kill_loop(tmp_path, commands, check, kills: int, seed: int = 0, window=(0.6
     assert check(out) == "complete"
     states = []
     for attempt in range(kills):
+        if fresh_every and attempt % fresh_every == 0:
+            shutil.rmtree(out)
         before = _temporaries(out)
         process = subprocess.Popen(
             [*commands[attempt % len(commands)], "--out", str(out)],
@@ -815,8 +822,10 @@ def test_kill_reproduce_20_times(tmp_path):
 
 @pytest.mark.slow
 def test_kill_montecarlo_20_times(tmp_path):
-    # The study of the resume tests above (four runs in two chunks): a rerun resumes
-    # what the killed one left, so kills land in the chunks as well as in the report.
+    # The study of the resume tests above (four runs in two chunks). A rerun of a
+    # finished study rewrites the same report, which stays complete whenever it is
+    # killed; so every third kill starts from an empty --out, and the reruns after it
+    # resume what the killed one left: kills land in the chunks and in the report.
     from jaxtether.io.mission import dumps_mission, resolve_mission, with_overrides
 
     mission = with_overrides(
@@ -826,13 +835,15 @@ def test_kill_montecarlo_20_times(tmp_path):
     config = tmp_path / "study.toml"
     config.write_text(MONTECARLO)
     command = [sys.executable, "-m", "jaxtether.cli", "montecarlo", str(config), "--no-progress"]
-    states = _kill_loop(tmp_path, [command], _check_study, kills=20, seed=3, window=(0.2, 1.3))
+    states = _kill_loop(
+        tmp_path, [command], _check_study, kills=21, seed=3, window=(0.2, 1.3), fresh_every=3
+    )
     _assert_kills_landed_inside_and_outside_the_writes(states)
 
 
 DESIGN_MISSION = """
 [system]
-num_modes = 1
+num_modes = 2
 
 [orbit]
 altitude_km = 220.0
@@ -857,7 +868,7 @@ num_saves = 61
 rtol = 1e-7
 
 [verify]
-num_modes = 1
+num_modes = 2
 rtol = 1e-8
 
 [law]
