@@ -888,9 +888,13 @@ iterations = 2
 
 @pytest.mark.slow
 def test_kill_optimise_20_times(tmp_path):
-    # A two-iteration design of a small user mission; a rerun resumes its history.
+    # A two-iteration design of a small user mission; a rerun resumes its history. As
+    # for the Monte Carlo study, a finished design rewrites identical outputs, so every
+    # third kill starts from an empty --out.
     (tmp_path / "mine.toml").write_text(DESIGN_MISSION)
     (tmp_path / "design.toml").write_text(DESIGN)
     command = [sys.executable, "-m", "jaxtether.cli", "optimise", str(tmp_path / "design.toml")]
-    states = _kill_loop(tmp_path, [command], _check_design, kills=20, seed=4, window=(0.2, 1.3))
+    states = _kill_loop(
+        tmp_path, [command], _check_design, kills=21, seed=4, window=(0.2, 1.3), fresh_every=3
+    )
     _assert_kills_landed_inside_and_outside_the_writes(states)
