@@ -60,13 +60,19 @@ def runs():
     return equilibrium, results
 
 
-def test_equilibrium_is_a_root_with_a_bow(runs):
-    mission, _ = runs
+def _scaled_accelerations(mission):
+    """|q_ddot| / Omega^2 at the mission's initial state with all rates zero."""
     state = mission.initial_state
     model = jt.ModalModel(mission.system, mission.orbit, mission.law, tuple(mission.forces))
     q = state.coordinates(state.strain)
     accelerations = eqx.filter_jit(lambda m, q: m.accelerations(0.0, q, 0.0 * q))(model, q)
-    scaled = np.abs(np.asarray(accelerations)) / float(mission.orbit.mean_motion) ** 2
+    return np.abs(np.asarray(accelerations)) / float(mission.orbit.mean_motion) ** 2
+
+
+def test_equilibrium_is_a_root_with_a_bow(runs):
+    mission, _ = runs
+    state = mission.initial_state
+    scaled = _scaled_accelerations(mission)
     # Every acceleration per Omega^2 (rad, strain, m units): Newton's root leaves
     # round-off, ~1e-16 of its own units (rad, the gravity-gradient strain, the length);
     # 1e-10 for the angles and strain and 1e-8 m for the modes allow two orders of margin
@@ -109,10 +115,7 @@ def test_rotating_air_on_an_inclined_orbit_bows_the_tether_out_of_plane():
     )
     mission = loads_mission(text)
     state = mission.initial_state
-    model = jt.ModalModel(mission.system, mission.orbit, mission.law, tuple(mission.forces))
-    q = state.coordinates(state.strain)
-    accelerations = eqx.filter_jit(lambda m, q: m.accelerations(0.0, q, 0.0 * q))(model, q)
-    scaled = np.abs(np.asarray(accelerations)) / float(mission.orbit.mean_motion) ** 2
+    scaled = _scaled_accelerations(mission)
     assert np.all(scaled[:3] < 1e-10), scaled
     assert np.all(scaled[3:] < 1e-8), scaled
     # The bow lies along the wind normal to the tether: its out-of-plane part over its

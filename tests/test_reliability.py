@@ -676,16 +676,23 @@ def _check_run_outputs(out: pathlib.Path, name: str = "tiny") -> str:
     return state
 
 
+def _verified_summary(path: pathlib.Path):
+    """The summary at `path` if its digests match, else 'empty' or 'incomplete'."""
+    if not path.exists():
+        return "empty"
+    summary = json.loads(path.read_text())  # atomic: never a half JSON
+    if safety.verify_digests(summary["files"], path.parent):
+        return "incomplete"
+    return summary
+
+
 def _check_study(out: pathlib.Path, num_runs: int = 4) -> str:
     """The Monte Carlo report: complete only with every run in summary.parquet."""
     import pandas as pd
 
-    path = out / "statistics.json"
-    if not path.exists():
-        return "empty"
-    statistics = json.loads(path.read_text())
-    if safety.verify_digests(statistics["files"], out):
-        return "incomplete"
+    statistics = _verified_summary(out / "statistics.json")
+    if isinstance(statistics, str):
+        return statistics
     summary = pd.read_parquet(out / "summary.parquet")
     assert sorted(summary["run"]) == list(range(num_runs))
     assert statistics["outcomes"]["runs"] == num_runs
@@ -694,12 +701,9 @@ def _check_study(out: pathlib.Path, num_runs: int = 4) -> str:
 
 def _check_design(out: pathlib.Path) -> str:
     """The design's summary: complete only with a replayable optimised.toml."""
-    path = out / "summary.json"
-    if not path.exists():
-        return "empty"
-    summary = json.loads(path.read_text())
-    if safety.verify_digests(summary["files"], out):
-        return "incomplete"
+    summary = _verified_summary(out / "summary.json")
+    if isinstance(summary, str):
+        return summary
     assert "optimised.toml" in summary["files"]
     mission = load_mission(out / "optimised.toml")
     np.testing.assert_allclose(
