@@ -25,6 +25,8 @@ from .objectives import AbstractConstraint as AbstractConstraint
 from .objectives import AbstractTerm as AbstractTerm
 from .objectives import Deadline as Deadline
 from .objectives import FinalLength as FinalLength
+from .objectives import FinalSpeed as FinalSpeed
+from .objectives import FinalSpeedLimit as FinalSpeedLimit
 from .objectives import ModeMeanSquare as ModeMeanSquare
 from .objectives import ModePeak as ModePeak
 from .objectives import Objective as Objective
@@ -38,6 +40,7 @@ from .objectives import RollMeanSquare as RollMeanSquare
 from .objectives import RollPeak as RollPeak
 from .objectives import TensionFloor as TensionFloor
 from .objectives import TerminalLibration as TerminalLibration
+from .objectives import length_rate as length_rate
 from .objectives import signal as signal
 from .objectives import smooth_peak as smooth_peak
 from .objectives import smooth_peak_where as smooth_peak_where
@@ -45,4 +48,5 @@ from .parametrisation import AbstractParametrisation as AbstractParametrisation
 from .parametrisation import ChebyshevParametrisation as ChebyshevParametrisation
 from .parametrisation import CombinationParametrisation as CombinationParametrisation
 from .parametrisation import FixedEndCombination as FixedEndCombination
+from .parametrisation import TrackingGainsParametrisation as TrackingGainsParametrisation
 from .parametrisation import combination_time_to_fraction as combination_time_to_fraction

@@ -36,22 +36,26 @@ import tomllib
 import jax.numpy as jnp
 import numpy as np
 
+from ..control import AbstractFeedbackLaw, TrackingLaw
 from ..deployment import CombinationLaw, ExponentialLaw, UniformLaw
 from ..io import safety
 from ..io.mission import Mission, MissionError, resolve_mission, validate, with_overrides
 from . import objectives as terms
 from .loop import MODES, DeploymentProblem
 from .parametrisation import (
+    TRACKING_GAINS,
     ChebyshevParametrisation,
     CombinationParametrisation,
     FixedEndCombination,
+    TrackingGainsParametrisation,
     combination_time_to_fraction,
 )
 
 PAPER_LAW = dict(initial_length=1e3, rate=5e-4, first=10e3, second=90e3)
 """Fig. 2(a)'s combination law: $c$ = 5e-4 1/s, $L_i$ = 1 km, $L_1$ = 10 km, $L_2$ = 90 km."""
 
-FAMILIES = ("chebyshev_rate", "combination", "fixed_end_combination")
+FAMILIES = ("chebyshev_rate", "combination", "fixed_end_combination", "tracking_gains")
+PRESCRIBED_ONLY = ("final_length_km", "deadline_s", "fraction", "num_coefficients", "end_order")
 SIGNALS = {"pitch": "deg", "roll": "deg", "b1": "m", "a1": "m"}
 
 KNOWN = {
@@ -66,12 +70,15 @@ KNOWN = {
         "end_order",
         "start",
         "start_parameters",
+        "gains",
+        "tune_reference",
     },
     "objective": {
         *(f"peak_{name}" for name in SIGNALS),
         *(f"last_orbit_{name}" for name in SIGNALS),
         "pitch_mean_square",
         "terminal_libration",
+        "final_speed",
         "sharpness",
     },
     "constraints": {
@@ -79,6 +86,8 @@ KNOWN = {
         "max_reel_speed_m_per_s",
         "max_reel_acceleration_m_per_s2",
         "min_tension_N",
+        "final_speed_m_per_s",
+        "final_length_tolerance",
         "penalty",
         "bound_penalty",
     },
@@ -342,37 +351,80 @@ def _with_scaled_atmosphere(forces: tuple) -> tuple:
     return (drag, *forces[1:])
 
 
-def build(config: dict, path=None) -> DesignConfig:
-    """A `DesignConfig` from a parsed config; raises `ConfigError` naming the key."""
-    if not isinstance(config, dict):
-        raise ConfigError("config: the file must be a TOML table")
-    _check_keys(config)
-    if "mission" not in config:
-        raise ConfigError(
-            "mission: missing; name the mission to design for by a top-level "
-            'mission = "PATH" (a mission file, relative to this config) or a shipped case '
-            '(mission = "fig2a").'
-        )
-    try:
-        base = resolve_mission(config["mission"], path)
-    except MissionError as error:
-        raise ConfigError(str(error)) from error
-    design_section = config.get("design", {})
-    mode = design_section.get("mode", "forward")
-    if mode not in MODES:
-        raise ConfigError(f"design.mode = {mode!r}: use 'forward' or 'reverse'.")
-    mission = _fidelity(base, design_section, DESIGN_DEFAULTS, "design")
-    verify_mission = _fidelity(base, config.get("verify", {}), VERIFY_DEFAULTS, "verify")
-    if mission.simulation["equations"] != "nonlinear":
-        raise ConfigError(
-            "mission simulation.equations = 'linearised': design runs the nonlinear model; "
-            "remove the key from the mission."
-        )
-
-    law = config.get("law", {})
-    family = law.get("family", "chebyshev_rate")
+def _family(law: dict, mission: Mission) -> str:
+    """The law family of the design, checked against the mission's law."""
+    feedback = isinstance(mission.law, TrackingLaw)
+    family = law.get("family", "tracking_gains" if feedback else "chebyshev_rate")
     if family not in FAMILIES:
         raise ConfigError(f"law.family = {family!r}: use one of {', '.join(FAMILIES)}.")
+    if isinstance(mission.law, AbstractFeedbackLaw) and not feedback:
+        raise ConfigError(
+            f"mission law.type: the mission's {type(mission.law).__name__} has no design "
+            "family; design tunes the gains of law.type = 'tracking' (family "
+            "'tracking_gains') or a prescribed law."
+        )
+    if family == "tracking_gains" and not feedback:
+        raise ConfigError(
+            "law.family = 'tracking_gains': tuning gains needs a mission with a feedback "
+            "law (law.type = 'tracking', docs/missions.md); this mission's law is "
+            "prescribed."
+        )
+    if feedback and family != "tracking_gains":
+        raise ConfigError(
+            f"law.family = {family!r}: the mission's law is a feedback law (law.type = "
+            "'tracking'); use family = 'tracking_gains' to tune its gains."
+        )
+    if family != "chebyshev_rate":
+        for key in ("num_coefficients", "end_order"):
+            if key in law:
+                raise ConfigError(f"law.{key}: only for family = 'chebyshev_rate'.")
+    if family == "tracking_gains":
+        for key in (*PRESCRIBED_ONLY, "start"):
+            if key in law:
+                raise ConfigError(
+                    f"law.{key}: not for family = 'tracking_gains'; the reference law, its "
+                    "final length and deadline are the mission's (its [law] section), "
+                    "and the gains start from the mission's."
+                )
+    else:
+        for key in ("gains", "tune_reference"):
+            if key in law:
+                raise ConfigError(f"law.{key}: only for family = 'tracking_gains'.")
+    return family
+
+
+def _tracking_gains(law: dict, mission: Mission):
+    """`TrackingGainsParametrisation` of [law] `gains` and `tune_reference`, and its start."""
+    template = mission.law
+    assert isinstance(template, TrackingLaw)  # checked by _family
+    default = [name for name in TRACKING_GAINS if float(getattr(template, name)) > 0]
+    names = law.get("gains", default)
+    if (
+        not isinstance(names, list)
+        or not names
+        or not all(isinstance(n, str) and n in TRACKING_GAINS for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise ConfigError(
+            f"law.gains = {names!r}: give a list of distinct gain names from "
+            f"{', '.join(TRACKING_GAINS)} (default: those that are positive in the mission)."
+        )
+    tune_reference = law.get("tune_reference", False)
+    if not isinstance(tune_reference, bool):
+        raise ConfigError(f"law.tune_reference = {tune_reference!r}: give true or false.")
+    try:
+        parametrisation = TrackingGainsParametrisation(template, names, tune_reference)
+        start = parametrisation.parameters_of()
+    except ValueError as error:
+        message = str(error)
+        if "tune_reference" not in message:
+            message = f"law.gains: the mission's {message}"
+        raise ConfigError(message) from error
+    return parametrisation, start
+
+
+def _prescribed(law: dict, family: str, mission: Mission, penalty: float):
+    """The parametrisation, start and constraint terms of a prescribed-law family."""
     fraction = _number(
         "law.fraction", law.get("fraction", 0.99), low=0.5, high=0.999999, allowed="0.5 .. 0.999999"
     )
@@ -410,23 +462,6 @@ def build(config: dict, path=None) -> DesignConfig:
             f"({duration:g} s); lengthen the mission's simulation.orbits or bring the "
             "deadline forward."
         )
-
-    weights = config.get("objective", {})
-    for name, value in weights.items():
-        low = 2.0 if name == "sharpness" else 0.0
-        _number(
-            f"objective.{name}",
-            value,
-            low=low,
-            allowed=">= 2" if name == "sharpness" else "a weight >= 0",
-        )
-    bounds = config.get("constraints", {})
-    for name, value in bounds.items():
-        low = 0.0 if name in ("min_tension_N", "penalty", "bound_penalty") else 1e-12
-        _number(f"constraints.{name}", value, low=low, allowed=">= 0" if low == 0 else "> 0")
-    penalty = float(bounds.get("penalty", 100.0))
-    bound_penalty = float(bounds.get("bound_penalty", 1e4))
-    sharpness = float(weights.get("sharpness", 16.0))
 
     start_key = law.get("start", "mission")
     if start_key not in ("mission", "zeros"):
@@ -467,6 +502,11 @@ def build(config: dict, path=None) -> DesignConfig:
             raise ConfigError(f"law.end_order = {end_order!r}: use 0 (abrupt stop) or 2, 3, 4.")
         parametrisation = ChebyshevParametrisation(initial, final, deadline, int(count), end_order)
         start = jnp.zeros(int(count))
+    return parametrisation, start, constraint_terms
+
+
+def _start_parameters(law: dict, parametrisation, start):
+    """[law] `start_parameters` if given (checked against the family's size), else `start`."""
     if "start_parameters" in law:
         given = law["start_parameters"]
         size = parametrisation.num_parameters
@@ -483,10 +523,75 @@ def build(config: dict, path=None) -> DesignConfig:
                 "(e.g. the `parameters` of an earlier design's summary.json)."
             )
         start = jnp.asarray(given, dtype=float)
-    if family != "chebyshev_rate":
-        for key in ("num_coefficients", "end_order"):
-            if key in law:
-                raise ConfigError(f"law.{key}: only for family = 'chebyshev_rate'.")
+    return start
+
+
+def build(config: dict, path=None) -> DesignConfig:
+    """A `DesignConfig` from a parsed config; raises `ConfigError` naming the key."""
+    if not isinstance(config, dict):
+        raise ConfigError("config: the file must be a TOML table")
+    _check_keys(config)
+    if "mission" not in config:
+        raise ConfigError(
+            "mission: missing; name the mission to design for by a top-level "
+            'mission = "PATH" (a mission file, relative to this config) or a shipped case '
+            '(mission = "fig2a").'
+        )
+    try:
+        base = resolve_mission(config["mission"], path)
+    except MissionError as error:
+        raise ConfigError(str(error)) from error
+    design_section = config.get("design", {})
+    mode = design_section.get("mode", "forward")
+    if mode not in MODES:
+        raise ConfigError(f"design.mode = {mode!r}: use 'forward' or 'reverse'.")
+    mission = _fidelity(base, design_section, DESIGN_DEFAULTS, "design")
+    verify_mission = _fidelity(base, config.get("verify", {}), VERIFY_DEFAULTS, "verify")
+    if mission.simulation["equations"] != "nonlinear":
+        raise ConfigError(
+            "mission simulation.equations = 'linearised': design runs the nonlinear model; "
+            "remove the key from the mission."
+        )
+
+    law = config.get("law", {})
+    family = _family(law, mission)
+    weights = config.get("objective", {})
+    for name, value in weights.items():
+        low = 2.0 if name == "sharpness" else 0.0
+        _number(
+            f"objective.{name}",
+            value,
+            low=low,
+            allowed=">= 2" if name == "sharpness" else "a weight >= 0",
+        )
+    bounds = config.get("constraints", {})
+    for name, value in bounds.items():
+        low = (
+            0.0
+            if name in ("min_tension_N", "penalty", "bound_penalty", "final_length_tolerance")
+            else 1e-12
+        )
+        _number(f"constraints.{name}", value, low=low, allowed=">= 0" if low == 0 else "> 0")
+    penalty = float(bounds.get("penalty", 100.0))
+    bound_penalty = float(bounds.get("bound_penalty", 1e4))
+    sharpness = float(weights.get("sharpness", 16.0))
+
+    if family == "tracking_gains":
+        parametrisation, start = _tracking_gains(law, mission)
+        # The feedback reaches the reference's final length only approximately (the
+        # loop lags): a penalty keeps it there, to `final_length_tolerance` (relative).
+        tolerance = float(bounds.get("final_length_tolerance", 0.01))
+        final = float(parametrisation.template.reference(_duration(mission)).length)
+        constraint_terms = [terms.FinalLength(final, weight=penalty, tolerance=tolerance)]
+    else:
+        if "final_length_tolerance" in bounds:
+            raise ConfigError(
+                "constraints.final_length_tolerance: only for family = 'tracking_gains' "
+                "(a prescribed law reaches its final length by construction or by "
+                "FinalLength at 1e-3)."
+            )
+        parametrisation, start, constraint_terms = _prescribed(law, family, mission, penalty)
+    start = _start_parameters(law, parametrisation, start)
 
     objective_terms = []
     for name in SIGNALS:
@@ -501,6 +606,8 @@ def build(config: dict, path=None) -> DesignConfig:
         objective_terms.append(terms.PitchMeanSquare(weights["pitch_mean_square"]))
     if weights.get("terminal_libration", 0.0):
         objective_terms.append(terms.TerminalLibration(weights["terminal_libration"]))
+    if weights.get("final_speed", 0.0):
+        objective_terms.append(terms.FinalSpeed(weights["final_speed"]))
     if not objective_terms:
         raise ConfigError("[objective]: every weight is zero; give at least one positive weight.")
     for name, unit in SIGNALS.items():
@@ -516,6 +623,8 @@ def build(config: dict, path=None) -> DesignConfig:
         )
     if "min_tension_N" in bounds:
         constraint_terms.append(terms.TensionFloor(bounds["min_tension_N"], penalty))
+    if "final_speed_m_per_s" in bounds:
+        constraint_terms.append(terms.FinalSpeedLimit(bounds["final_speed_m_per_s"], penalty))
 
     front = config.get("front", {})
     front_bounds = front.get("peak_b1_m", [])
@@ -567,7 +676,7 @@ def build(config: dict, path=None) -> DesignConfig:
             mission.orbit,
             parametrisation,
             terms.Objective(tuple(objective_terms + constraint_terms)),
-            duration,
+            _duration(mission),
             forces=forces,
             initial_state=mission.initial_state,
             rtol=design["rtol"],
@@ -575,6 +684,8 @@ def build(config: dict, path=None) -> DesignConfig:
             num_saves=design["num_saves"],
             max_steps=design["max_steps"],
             mode=mode,
+            reel=mission.reel,
+            limits=mission.limits,
         )
     except ValueError as error:
         raise ConfigError(f"config: {error}") from error

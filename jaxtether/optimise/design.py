@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ..control import AbstractFeedbackLaw, ClosedLoopModel, TrackingLaw
 from ..deployment import AbstractDeploymentLaw, ChebyshevRateLaw, CombinationLaw
 from ..io.mission import Mission, dumps_mission, loads_mission
 from ..io.safety import atomic_path, atomic_write_text, file_digests
@@ -34,7 +35,7 @@ from ..simulate import simulate
 from .config import DesignConfig
 from .loop import DeploymentProblem, optimise, outcome
 from .objectives import Objective, PeakBound
-from .parametrisation import AbstractParametrisation
+from .parametrisation import TRACKING_GAINS, AbstractParametrisation
 
 OUTCOME_KEYS = (
     "peak_pitch_deg",
@@ -47,6 +48,7 @@ OUTCOME_KEYS = (
     "final_length_m",
     "t99_s",
     "max_reel_speed_m_s",
+    "final_speed_m_s",
     "min_tension_N",
 )
 
@@ -54,7 +56,7 @@ OUTCOME_KEYS = (
 class FixedLaw(AbstractParametrisation):
     """A law with no free parameters: evaluates a given law through the design machinery."""
 
-    fixed: AbstractDeploymentLaw
+    fixed: AbstractDeploymentLaw | AbstractFeedbackLaw
 
     @property
     def num_parameters(self) -> int:
@@ -65,12 +67,27 @@ class FixedLaw(AbstractParametrisation):
         """$L(0)$ (m) of the law (read by `DeploymentProblem`'s deadline checks)."""
         return self.fixed.initial_length
 
-    def law(self, parameters: Float[Array, " 0"]) -> AbstractDeploymentLaw:
+    def law(self, parameters: Float[Array, " 0"]) -> AbstractDeploymentLaw | AbstractFeedbackLaw:
         return self.fixed
 
 
-def law_table(law: AbstractDeploymentLaw) -> dict:
-    """The `[law]` section of a mission file for a designed law (units of the format)."""
+def law_table(law: AbstractDeploymentLaw | TrackingLaw, base: dict | None = None) -> dict:
+    """The `[law]` section of a mission file for a designed law (units of the format).
+
+    A `TrackingLaw` is written over `base`, the mission's own `[law]` table: its gains
+    and, for a `chebyshev_rate` reference, the reference's coefficients are replaced,
+    everything else (reference type, lengths, deadline, reference pitch, feedforward)
+    is kept as the mission wrote it.
+    """
+    if isinstance(law, TrackingLaw):
+        if base is None or base.get("type") != "tracking":
+            raise ValueError("a TrackingLaw is written over the mission's tracking [law] table")
+        table = dict(base)
+        for name in TRACKING_GAINS:
+            table[name] = float(getattr(law, name))
+        if isinstance(law.reference, ChebyshevRateLaw):
+            table["coefficients"] = [float(c) for c in np.asarray(law.reference.coefficients)]
+        return table
     if isinstance(law, ChebyshevRateLaw):
         table = {
             "type": "chebyshev_rate",
@@ -97,7 +114,7 @@ def law_table(law: AbstractDeploymentLaw) -> dict:
 def mission_with_law(mission: Mission, law: AbstractDeploymentLaw, name: str, title: str):
     """`mission` with its `[law]` replaced, re-read from its TOML (as `jaxtether run` will)."""
     table = {section: dict(values) for section, values in mission.table.items()}
-    table["law"] = law_table(law)
+    table["law"] = law_table(law, table["law"])
     table["output"] = {**table["output"], "name": name, "title": title}
     import tomli_w
 
@@ -114,7 +131,12 @@ def verify(mission: Mission):
         mission.initial_state,
         **mission.simulate_options(),
     )
-    model = ModalModel(mission.system, mission.orbit, mission.law, mission.forces)
+    if isinstance(mission.law, AbstractFeedbackLaw):
+        model = ClosedLoopModel(
+            mission.system, mission.orbit, mission.law, mission.forces, mission.reel, mission.limits
+        )
+    else:
+        model = ModalModel(mission.system, mission.orbit, mission.law, mission.forces)
     numbers = {k: float(v) for k, v in outcome(result, model).items()}
     return result, numbers
 
@@ -134,6 +156,8 @@ def _robust_statistics(problem: DeploymentProblem, law, robust: dict, mission: M
         atol=simulation["atol"],
         num_saves=simulation["num_saves"],
         max_steps=simulation["max_steps"],
+        reel=mission.reel,
+        limits=mission.limits,
     )
 
     @eqx.filter_jit

@@ -23,12 +23,13 @@ import optax
 from jaxtyping import Array, Float
 
 from .. import _validation
+from ..control import AbstractFeedbackLaw, ClosedLoopModel, Reel, ReelLimits
 from ..models.modal import AbstractGeneralisedForce, ModalModel
 from ..orbit import KeplerOrbit
 from ..simulate import DEFAULT_RTOL, SimulationResult, default_solver, solve
 from ..state import TetherState
 from ..system import TetherSystem
-from .objectives import Deadline, Objective, ReelSpeedLimit, smooth_peak
+from .objectives import Deadline, Objective, ReelSpeedLimit, length_rate, smooth_peak
 from .parametrisation import AbstractParametrisation
 
 MODES = ("forward", "reverse")
@@ -52,6 +53,10 @@ class DeploymentProblem(eqx.Module):
     - `max_steps`: integrator step limit (static); it also sizes reverse-mode checkpoints.
     - `mode`: `"forward"` or `"reverse"` differentiation (static).
     - `solver`: a diffrax solver (default Dopri8, as `simulate`).
+    - `reel`, `limits`: the `Reel` and `ReelLimits` of a feedback law (a parametrisation
+      whose law is an `AbstractFeedbackLaw`, e.g. `TrackingGainsParametrisation`): the
+      run is then a `ClosedLoopModel`, as in `jaxtether run`. Defaults `Reel()` and
+      `ReelLimits()`; unused by prescribed laws.
     """
 
     system: TetherSystem
@@ -67,6 +72,8 @@ class DeploymentProblem(eqx.Module):
     max_steps: int = eqx.field(static=True)
     mode: str = eqx.field(static=True)
     solver: diffrax.AbstractSolver = eqx.field(static=True)
+    reel: Reel
+    limits: ReelLimits
 
     def __init__(
         self,
@@ -84,6 +91,8 @@ class DeploymentProblem(eqx.Module):
         max_steps: int = 50_000,
         mode: str = "forward",
         solver: diffrax.AbstractSolver | None = None,
+        reel: Reel | None = None,
+        limits: ReelLimits | None = None,
     ):
         self.system = system
         self.orbit = orbit
@@ -100,6 +109,8 @@ class DeploymentProblem(eqx.Module):
         self.max_steps = int(max_steps)
         self.mode = mode
         self.solver = default_solver() if solver is None else solver
+        self.reel = Reel() if reel is None else reel
+        self.limits = ReelLimits() if limits is None else limits
 
     def __check_init__(self):
         # Everything a user can get wrong is checked here, on concrete numbers, so that a
@@ -160,16 +171,21 @@ class DeploymentProblem(eqx.Module):
             return diffrax.ForwardMode()
         return diffrax.RecursiveCheckpointAdjoint()
 
+    def model(self, law, system: TetherSystem) -> ModalModel | ClosedLoopModel:
+        """The model of one run: a `ClosedLoopModel` for a feedback law, else modal."""
+        if isinstance(law, AbstractFeedbackLaw):
+            return ClosedLoopModel(system, self.orbit, law, self.forces, self.reel, self.limits)
+        return ModalModel(system, self.orbit, law, self.forces)
+
     def simulate(self, parameters, system: TetherSystem | None = None, inputs=None):
-        """The `SimulationResult` and `ModalModel` for one parameter vector.
+        """The `SimulationResult` and the model (`ModalModel` or `ClosedLoopModel`).
 
         `system` replaces the nominal system; `inputs` (a dict of scalars named as the
         Monte Carlo inputs, `jaxtether.montecarlo.known_parameters`) perturbs the model
         and the initial state, as a Monte Carlo run does.
         """
         system = self.system if system is None else system
-        law = self.parametrisation.law(parameters)
-        model = ModalModel(system, self.orbit, law, self.forces)
+        model = self.model(self.parametrisation.law(parameters), system)
         state = self.initial_state
         if inputs:
             from ..montecarlo.sampling import apply_inputs
@@ -205,21 +221,25 @@ class DeploymentProblem(eqx.Module):
         return total, details
 
 
-def outcome(result: SimulationResult, model: ModalModel) -> dict:
+def outcome(result: SimulationResult, model: ModalModel | ClosedLoopModel) -> dict:
     """The numbers a designer reads (true maxima, not smooth peaks), as arrays.
 
     `peak_pitch_deg`, `peak_roll_deg`, `peak_b1_m`, `peak_a1_m` over the run;
     `last_orbit_pitch_deg` (largest $|\\alpha|$ over the last orbital period),
     `last_orbit_roll_deg`, `last_orbit_b1_amplitude_m` (half the peak-to-peak of $B_1$
-    there); `final_length_m`; `t99_s` (first save at which $L \\ge 0.99\\,L_{final}$);
-    `max_reel_speed_m_s` ($\\max |\\dot L|$ over the saves); `min_tension_N` (both ends).
+    there); `final_length_m`; `t99_s` (first save within 1 % of the final length: at
+    which $L \\ge 0.99\\,L_{final}$ for a deployment, $L \\le 1.01\\,L_{final}$ for a
+    retrieval); `max_reel_speed_m_s` ($\\max |\\dot L|$ over the saves);
+    `final_speed_m_s` ($|\\dot L|$ at the last save); `min_tension_N` (both ends).
     """
     window = result.time >= result.time[-1] - model.orbit.period
     b1 = result.in_plane[:, 0]
     a1 = result.out_of_plane[:, 0]
     final = result.length[-1]
-    reached = result.length >= 0.99 * final
-    rate = jax.vmap(lambda t: model.law(t).rate)(result.time)
+    reached = jnp.where(
+        final >= result.length[0], result.length >= 0.99 * final, result.length <= 1.01 * final
+    )
+    rate = length_rate(result, model)
     return dict(
         peak_pitch_deg=jnp.max(jnp.abs(result.pitch_deg)),
         peak_roll_deg=jnp.max(jnp.abs(result.roll_deg)),
@@ -232,6 +252,7 @@ def outcome(result: SimulationResult, model: ModalModel) -> dict:
         final_length_m=final,
         t99_s=result.time[jnp.argmax(reached)],
         max_reel_speed_m_s=jnp.max(jnp.abs(rate)),
+        final_speed_m_s=jnp.abs(rate[-1]),
         min_tension_N=jnp.minimum(
             jnp.min(result.tension_shuttle), jnp.min(result.tension_subsatellite)
         ),

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .. import _validation
+from ..control import ClosedLoopModel
 from ..models.modal import ModalModel
 from ..simulate import SimulationResult
 
@@ -38,6 +39,15 @@ def smooth_peak(values: Float[Array, " n"], sharpness: float) -> Float[Array, ""
     # Double `where`: an all-zero signal has peak 0 and a finite (zero) gradient.
     safe_mean = jnp.where(positive, mean, 1.0)
     return jnp.where(positive, scale * safe_mean ** (1.0 / sharpness), 0.0)
+
+
+def length_rate(
+    result: SimulationResult, model: ModalModel | ClosedLoopModel
+) -> Float[Array, " times"]:
+    """$\\dot L$ (m/s) at the saves: the state's under a feedback law, else the law's."""
+    if result.length_rate is not None:
+        return result.length_rate
+    return jax.vmap(lambda t: model.law(t).rate)(result.time)
 
 
 def time_mean(time: Float[Array, " n"], values: Float[Array, " n"]) -> Float[Array, ""]:
@@ -400,12 +410,16 @@ class ReelSpeedLimit(AbstractConstraint):
         _validation.require_positive("ReelSpeedLimit.maximum", self.maximum, "m/s")
 
     def excess(self, result, model):
-        rate = jax.vmap(lambda t: model.law(t).rate)(result.time)
-        return jnp.abs(rate) / self.maximum - 1.0
+        return jnp.abs(length_rate(result, model)) / self.maximum - 1.0
 
 
 class ReelAccelerationLimit(AbstractConstraint):
-    """$|\\ddot L| \\le$ `maximum` (m/s^2), checked at the saves."""
+    """$|\\ddot L| \\le$ `maximum` (m/s^2), checked at the saves.
+
+    A prescribed law gives $\\ddot L$ at each save; under a feedback law the length is a
+    state and $\\ddot L$ is taken between saves, $\\Delta\\dot L / \\Delta t$ (the mean
+    over each save interval, so a shorter spike between two saves is missed).
+    """
 
     weight: Float[Array, ""]
     maximum: Float[Array, ""]
@@ -419,7 +433,12 @@ class ReelAccelerationLimit(AbstractConstraint):
         _validation.require_positive("ReelAccelerationLimit.maximum", self.maximum, "m/s^2")
 
     def excess(self, result, model):
-        acceleration = jax.vmap(lambda t: model.law(t).acceleration)(result.time)
+        if result.length_rate is not None:
+            acceleration = jnp.diff(result.length_rate) / jnp.diff(result.time)
+            # One value per save interval; the time mean pairs it with the interval's start.
+            acceleration = jnp.concatenate([acceleration, acceleration[-1:]])
+        else:
+            acceleration = jax.vmap(lambda t: model.law(t).acceleration)(result.time)
         return jnp.abs(acceleration) / self.maximum - 1.0
 
 
@@ -445,10 +464,57 @@ class FinalLength(AbstractConstraint):
         return jnp.reshape(error, (1,))
 
 
+class FinalSpeed(AbstractTerm):
+    """$|\\dot L|$ at the end of the run (m/s): the reel speed left when the run stops.
+
+    A prescribed law that ends at rest has none by construction; under a feedback law the
+    length is a state and the loop may leave the reel moving (issue targets: below
+    1 m/s at the end of a retrieval). A weight reads as deg-equivalents per m/s.
+    """
+
+    weight: Float[Array, ""]
+
+    def __init__(self, weight=1.0):
+        self.weight = jnp.asarray(weight, dtype=float)
+
+    def __check_init__(self):
+        _check_weight(self)
+
+    def value(self, result, model):
+        # sqrt(x^2 + eps^2): |x| with a derivative at 0 (eps = 1 mm/s, far below the
+        # speeds that matter), so a reel that stops exactly still has a gradient.
+        return jnp.sqrt(length_rate(result, model)[-1] ** 2 + 1e-6)
+
+
+class FinalSpeedLimit(AbstractConstraint):
+    """$|\\dot L(T)| \\le$ `maximum` (m/s) at the end of the run.
+
+    $g = |\\dot L(T)| / \\dot L_{max} - 1$ at the last save (the retrieval target of
+    issue 13 is 1 m/s).
+    """
+
+    weight: Float[Array, ""]
+    maximum: Float[Array, ""]
+
+    def __init__(self, maximum, weight=100.0):
+        self.weight = jnp.asarray(weight, dtype=float)
+        self.maximum = jnp.asarray(maximum, dtype=float)
+
+    def __check_init__(self):
+        _check_weight(self)
+        _validation.require_positive("FinalSpeedLimit.maximum", self.maximum, "m/s")
+
+    def excess(self, result, model):
+        final = length_rate(result, model)[-1]
+        return jnp.reshape(jnp.abs(final) / self.maximum - 1.0, (1,))
+
+
 class Deadline(AbstractConstraint):
     """$L(t_d) \\ge f L_f$: reach `fraction` of `target` (m) by `deadline` (s).
 
-    $g = f - L(t_d) / L_f$, from the law itself (exact, not limited to save times).
+    $g = f - L(t_d) / L_f$, from a prescribed law itself (exact, not limited to save
+    times); under a feedback law from the simulated length, interpolated linearly
+    between the saves.
     """
 
     weight: Float[Array, ""]
@@ -468,7 +534,10 @@ class Deadline(AbstractConstraint):
         _validation.require_positive("Deadline.deadline", self.deadline, "s")
 
     def excess(self, result, model):
-        reached = model.law(self.deadline).length / self.target
+        if result.length_rate is not None:
+            reached = jnp.interp(self.deadline, result.time, result.length) / self.target
+        else:
+            reached = model.law(self.deadline).length / self.target
         return jnp.reshape(self.fraction - reached, (1,))
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .. import _validation
+from ..control import AbstractFeedbackLaw, TrackingLaw
 from ..deployment import AbstractDeploymentLaw, CombinationLaw
 from ..deployment.chebyshev import ChebyshevRateLaw
 
@@ -27,8 +28,8 @@ class AbstractParametrisation(eqx.Module):
         """$K$, the length of the parameter vector."""
 
     @abc.abstractmethod
-    def law(self, parameters: Float[Array, " K"]) -> AbstractDeploymentLaw:
-        """The deployment law for an unconstrained parameter vector."""
+    def law(self, parameters: Float[Array, " K"]) -> AbstractDeploymentLaw | AbstractFeedbackLaw:
+        """The law (prescribed, or a feedback law) for an unconstrained parameter vector."""
 
 
 def combination_time_to_fraction(
@@ -222,3 +223,90 @@ class ChebyshevParametrisation(AbstractParametrisation):
         return ChebyshevRateLaw(
             self.initial_length, self.final_length, self.deadline, parameters, self.end_order
         )
+
+
+TRACKING_GAINS = ("length_gain", "rate_gain", "pitch_gain", "pitch_rate_gain", "roll_gain")
+"""The gains of `TrackingLaw` (eq. R7) that `TrackingGainsParametrisation` can tune."""
+
+
+class TrackingGainsParametrisation(AbstractParametrisation):
+    """The feedback gains of a `TrackingLaw` (eq. R7), and optionally its reference.
+
+    Each tuned gain is $k = e^{z}$: every $z$ gives a positive gain, the condition for
+    the length loop to be stable ($k_L, k_v > 0$, eq. R6's argument for the tracking
+    law), and a unit step in $z$ scales a gain by $e$ whatever its size (the gains of
+    the shipped missions span 0.15 to 5). With `tune_reference` the coefficients of a
+    `ChebyshevRateLaw` reference follow the gains in the parameter vector, untransformed
+    (as `ChebyshevParametrisation`): any coefficients keep the reference's final length
+    and deadline exactly, so the feedback tracks a trajectory that still ends where the
+    mission ends. Everything else of the law (reference pitch, feedforward, the
+    untuned gains) stays the template's.
+
+    **Fields:** `template` (the mission's `TrackingLaw`); `names` (static: the tuned
+    gains, a subset of `TRACKING_GAINS` in that order); `tune_reference` (static).
+    """
+
+    template: TrackingLaw
+    names: tuple[str, ...] = eqx.field(static=True)
+    tune_reference: bool = eqx.field(static=True)
+
+    def __init__(self, template, names, tune_reference: bool = False):
+        self.template = template
+        self.names = tuple(name for name in TRACKING_GAINS if name in set(names))
+        self.tune_reference = bool(tune_reference)
+
+    def __check_init__(self):
+        if not isinstance(self.template, TrackingLaw):
+            raise ValueError(
+                f"template is a {type(self.template).__name__}; tracking gains need a "
+                "TrackingLaw (mission law.type = 'tracking')."
+            )
+        if not self.names and not self.tune_reference:
+            raise ValueError(f"no gain to tune; name at least one of {', '.join(TRACKING_GAINS)}.")
+        if self.tune_reference and not isinstance(self.template.reference, ChebyshevRateLaw):
+            raise ValueError(
+                f"tune_reference: the reference is a {type(self.template.reference).__name__}; "
+                "only a chebyshev_rate reference has free coefficients."
+            )
+
+    @property
+    def initial_length(self):
+        """$L(0)$ (m) of the reference (read by `DeploymentProblem`'s deadline checks)."""
+        return self.template.initial_length
+
+    @property
+    def num_reference_coefficients(self) -> int:
+        if not self.tune_reference:
+            return 0
+        return int(self.template.reference.coefficients.shape[0])
+
+    @property
+    def num_parameters(self) -> int:
+        return len(self.names) + self.num_reference_coefficients
+
+    def law(self, parameters: Float[Array, " K"]) -> TrackingLaw:
+        count = len(self.names)
+        gains = [jnp.exp(parameters[index]) for index in range(count)]
+        law = eqx.tree_at(
+            lambda law_: [getattr(law_, name) for name in self.names], self.template, gains
+        )
+        if self.tune_reference:
+            law = eqx.tree_at(lambda law_: law_.reference.coefficients, law, parameters[count:])
+        return law
+
+    def parameters_of(self, law=None) -> Float[Array, " K"]:
+        """The $z$ of `law` (default: the template), the inverse of `law`."""
+        law = self.template if law is None else law
+        values = []
+        for name in self.names:
+            gain = float(getattr(law, name))
+            if not (gain > 0 and np.isfinite(gain)):
+                raise ValueError(
+                    f"{name} = {gain}; a tuned gain is e^z and must start positive and "
+                    f"finite (give e.g. {name} = 0.01 in the mission to tune it from near "
+                    "zero, or leave it out of the tuned gains)."
+                )
+            values.append(np.log(gain))
+        if self.tune_reference:
+            values += [float(c) for c in np.asarray(law.reference.coefficients)]
+        return jnp.asarray(values, dtype=float)
