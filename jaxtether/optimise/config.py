@@ -10,7 +10,8 @@ optional robust batch. Units are in the key names, as in mission files (`_km`, `
 mission = "fig2a"           # a mission file, relative to this file, or a shipped case
 
 [law]
-family = "chebyshev_rate"   # or "combination" (free c, L1, L2), "fixed_end_combination"
+family = "chebyshev_rate"   # or "combination" (free c, L1, L2), "fixed_end_combination",
+                            # "tracking_gains" (the gains of a feedback mission)
 num_coefficients = 6
 end_order = 2               # the reel comes to rest smoothly at the deadline
 
@@ -44,6 +45,7 @@ from . import objectives as terms
 from .loop import MODES, DeploymentProblem
 from .parametrisation import (
     TRACKING_GAINS,
+    AbstractParametrisation,
     ChebyshevParametrisation,
     CombinationParametrisation,
     FixedEndCombination,
@@ -423,7 +425,9 @@ def _tracking_gains(law: dict, mission: Mission):
     return parametrisation, start
 
 
-def _prescribed(law: dict, family: str, mission: Mission, penalty: float):
+def _prescribed(
+    law: dict, family: str, mission: Mission, penalty: float
+) -> tuple[AbstractParametrisation, jnp.ndarray, list[terms.AbstractTerm]]:
     """The parametrisation, start and constraint terms of a prescribed-law family."""
     fraction = _number(
         "law.fraction", law.get("fraction", 0.99), low=0.5, high=0.999999, allowed="0.5 .. 0.999999"
@@ -466,7 +470,7 @@ def _prescribed(law: dict, family: str, mission: Mission, penalty: float):
     start_key = law.get("start", "mission")
     if start_key not in ("mission", "zeros"):
         raise ConfigError(f"law.start = {start_key!r}: use 'mission' or 'zeros'.")
-    constraint_terms = []
+    constraint_terms: list[terms.AbstractTerm] = []
     if family == "fixed_end_combination":
         parametrisation = FixedEndCombination(initial, final, deadline, fraction)
         first = 0.25 * final
@@ -582,7 +586,9 @@ def build(config: dict, path=None) -> DesignConfig:
         # loop lags): a penalty keeps it there, to `final_length_tolerance` (relative).
         tolerance = float(bounds.get("final_length_tolerance", 0.01))
         final = float(parametrisation.template.reference(_duration(mission)).length)
-        constraint_terms = [terms.FinalLength(final, weight=penalty, tolerance=tolerance)]
+        constraint_terms: list[terms.AbstractTerm] = [
+            terms.FinalLength(final, weight=penalty, tolerance=tolerance)
+        ]
     else:
         if "final_length_tolerance" in bounds:
             raise ConfigError(

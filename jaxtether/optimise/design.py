@@ -71,7 +71,7 @@ class FixedLaw(AbstractParametrisation):
         return self.fixed
 
 
-def law_table(law: AbstractDeploymentLaw | TrackingLaw, base: dict | None = None) -> dict:
+def law_table(law: AbstractDeploymentLaw | AbstractFeedbackLaw, base: dict | None = None) -> dict:
     """The `[law]` section of a mission file for a designed law (units of the format).
 
     A `TrackingLaw` is written over `base`, the mission's own `[law]` table: its gains
@@ -111,7 +111,9 @@ def law_table(law: AbstractDeploymentLaw | TrackingLaw, base: dict | None = None
     raise ValueError(f"no mission-file form for {type(law).__name__}")
 
 
-def mission_with_law(mission: Mission, law: AbstractDeploymentLaw, name: str, title: str):
+def mission_with_law(
+    mission: Mission, law: AbstractDeploymentLaw | AbstractFeedbackLaw, name: str, title: str
+):
     """`mission` with its `[law]` replaced, re-read from its TOML (as `jaxtether run` will)."""
     table = {section: dict(values) for section, values in mission.table.items()}
     table["law"] = law_table(law, table["law"])
