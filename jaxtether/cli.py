@@ -352,9 +352,10 @@ def main(argv=None) -> int:
     montecarlo_command.build_parser(montecarlo)
     optimise = commands.add_parser(
         "optimise",
-        help="optimise a deployment law through the simulation (L-BFGS)",
+        help="optimise a deployment law, or a feedback law's gains, through the simulation",
         description="Deployment-law design from a TOML config naming a mission "
-        "(format: docs/optimisation.md): the optimum, a Pareto front of peak pitch against "
+        "(format: docs/optimisation.md), or the gains of the mission's feedback law "
+        "(family = 'tracking_gains'): the optimum, a Pareto front of peak pitch against "
         "peak B1, verification at higher fidelity, DIR/optimised.toml for jaxtether run. "
         "The history is written each iteration and a re-run resumes.",
     )

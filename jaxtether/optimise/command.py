@@ -86,7 +86,8 @@ def main(argv=None) -> int:
     parser = build_parser(
         argparse.ArgumentParser(
             prog="jaxtether optimise",
-            description="Design a deployment law through the simulation (L-BFGS, optax).",
+            description="Design a deployment law, or a feedback law's gains, through the "
+            "simulation (L-BFGS, optax).",
         )
     )
     return run(parser.parse_args(argv))
