@@ -50,3 +50,21 @@ def dominant_frequency(times, signal) -> float:
 
 def as_numpy(x):
     return np.asarray(jnp.asarray(x))
+
+
+def replay_design(out, replay):
+    """`jaxtether run OUT/optimised.toml --out REPLAY`, checked against the design's files.
+
+    `jaxtether run` simulates the designed mission through the same path as the design's
+    verification, so the two CSV files must be identical, byte for byte. Returns the
+    design's summary and the replayed CSV as a structured array.
+    """
+    import json
+
+    from jaxtether.cli import main
+
+    assert main(["run", str(out / "optimised.toml"), "--out", str(replay)]) == 0
+    assert (replay / "optimised.csv").read_bytes() == (out / "optimised.csv").read_bytes()
+    summary = json.loads((out / "summary.json").read_text())
+    table = np.genfromtxt(replay / "optimised.csv", delimiter=",", names=True)
+    return summary, table

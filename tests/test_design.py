@@ -11,6 +11,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import replay_design
 
 from jaxtether.cli import main
 from jaxtether.io.safety import verify_digests
@@ -177,13 +178,7 @@ def test_design_writes_a_complete_verified_summary(design):
 def test_replaying_the_optimum_gives_the_verified_trajectory(design):
     folder, out, status = design
     assert status == 0
-    replay = folder / "replay"
-    assert main(["run", str(out / "optimised.toml"), "--out", str(replay)]) == 0
-    # `jaxtether run` simulates the same mission through the same path as the
-    # verification: the two CSV files are identical, byte for byte.
-    assert (replay / "optimised.csv").read_bytes() == (out / "optimised.csv").read_bytes()
-    summary = json.loads((out / "summary.json").read_text())
-    table = np.genfromtxt(replay / "optimised.csv", delimiter=",", names=True)
+    summary, table = replay_design(out, folder / "replay")
     # The CSV holds 10 significant digits.
     np.testing.assert_allclose(
         np.abs(table["pitch_deg"]).max(), summary["optimised"]["peak_pitch_deg"], rtol=1e-9

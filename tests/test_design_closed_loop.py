@@ -14,6 +14,7 @@ import tomllib
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import replay_design
 
 from jaxtether.cli import main
 from jaxtether.io.safety import verify_digests
@@ -134,12 +135,7 @@ def test_gain_design_writes_the_tuned_gains_as_a_mission(design):
 def test_replaying_the_tuned_gains_gives_the_verified_trajectory(design):
     folder, out, status = design
     assert status == 0
-    replay = folder / "replay"
-    assert main(["run", str(out / "optimised.toml"), "--out", str(replay)]) == 0
-    # The same mission through the same path as the verification: identical bytes.
-    assert (replay / "optimised.csv").read_bytes() == (out / "optimised.csv").read_bytes()
-    summary = json.loads((out / "summary.json").read_text())
-    table = np.genfromtxt(replay / "optimised.csv", delimiter=",", names=True)
+    summary, table = replay_design(out, folder / "replay")
     # The CSV holds 10 significant digits.
     np.testing.assert_allclose(
         table["length_m"][-1], summary["optimised"]["final_length_m"], rtol=1e-9

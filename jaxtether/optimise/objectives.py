@@ -10,6 +10,7 @@ so a weight of 100 makes a 10 % violation cost 1 deg-equivalent.
 """
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -395,11 +396,12 @@ class TensionFloor(AbstractConstraint):
         return (self.minimum - lowest) / self.reference
 
 
-class ReelSpeedLimit(AbstractConstraint):
-    """$|\\dot L| \\le$ `maximum` (m/s); $g = |\\dot L| / \\dot L_{max} - 1$ at the saves."""
+class AbstractUpperLimit(AbstractConstraint):
+    """A bound `maximum` (in the subclass's `unit`) on a reel quantity, penalty `weight`."""
 
     weight: Float[Array, ""]
     maximum: Float[Array, ""]
+    unit: ClassVar[str]
 
     def __init__(self, maximum, weight=100.0):
         self.weight = jnp.asarray(weight, dtype=float)
@@ -407,13 +409,19 @@ class ReelSpeedLimit(AbstractConstraint):
 
     def __check_init__(self):
         _check_weight(self)
-        _validation.require_positive("ReelSpeedLimit.maximum", self.maximum, "m/s")
+        _validation.require_positive(f"{type(self).__name__}.maximum", self.maximum, self.unit)
+
+
+class ReelSpeedLimit(AbstractUpperLimit):
+    """$|\\dot L| \\le$ `maximum` (m/s); $g = |\\dot L| / \\dot L_{max} - 1$ at the saves."""
+
+    unit: ClassVar[str] = "m/s"
 
     def excess(self, result, model):
         return jnp.abs(length_rate(result, model)) / self.maximum - 1.0
 
 
-class ReelAccelerationLimit(AbstractConstraint):
+class ReelAccelerationLimit(AbstractUpperLimit):
     """$|\\ddot L| \\le$ `maximum` (m/s^2), checked at the saves.
 
     A prescribed law gives $\\ddot L$ at each save; under a feedback law the length is a
@@ -421,16 +429,7 @@ class ReelAccelerationLimit(AbstractConstraint):
     over each save interval, so a shorter spike between two saves is missed).
     """
 
-    weight: Float[Array, ""]
-    maximum: Float[Array, ""]
-
-    def __init__(self, maximum, weight=100.0):
-        self.weight = jnp.asarray(weight, dtype=float)
-        self.maximum = jnp.asarray(maximum, dtype=float)
-
-    def __check_init__(self):
-        _check_weight(self)
-        _validation.require_positive("ReelAccelerationLimit.maximum", self.maximum, "m/s^2")
+    unit: ClassVar[str] = "m/s^2"
 
     def excess(self, result, model):
         if result.length_rate is not None:
@@ -486,23 +485,14 @@ class FinalSpeed(AbstractTerm):
         return jnp.sqrt(length_rate(result, model)[-1] ** 2 + 1e-6)
 
 
-class FinalSpeedLimit(AbstractConstraint):
+class FinalSpeedLimit(AbstractUpperLimit):
     """$|\\dot L(T)| \\le$ `maximum` (m/s) at the end of the run.
 
     $g = |\\dot L(T)| / \\dot L_{max} - 1$ at the last save (the retrieval target of
     issue 13 is 1 m/s).
     """
 
-    weight: Float[Array, ""]
-    maximum: Float[Array, ""]
-
-    def __init__(self, maximum, weight=100.0):
-        self.weight = jnp.asarray(weight, dtype=float)
-        self.maximum = jnp.asarray(maximum, dtype=float)
-
-    def __check_init__(self):
-        _check_weight(self)
-        _validation.require_positive("FinalSpeedLimit.maximum", self.maximum, "m/s")
+    unit: ClassVar[str] = "m/s"
 
     def excess(self, result, model):
         final = length_rate(result, model)[-1]
