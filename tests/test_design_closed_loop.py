@@ -159,7 +159,13 @@ def test_closed_loop_design_gradient_against_central_differences(tmp_path):
         mission="mine.toml",
         design=dict(num_saves=31, rtol=1e-10),
         law=dict(family="tracking_gains", tune_reference=True),
-        objective=dict(peak_pitch=1.0, peak_roll=1.0, final_speed=1.0, terminal_libration=0.1),
+        objective=dict(
+            peak_pitch=1.0,
+            peak_roll=1.0,
+            roll_mean_square=0.1,
+            final_speed=1.0,
+            terminal_libration=0.1,
+        ),
         # Bounds that bind (violations > 0), so that their gradients are in the sum.
         constraints=dict(
             max_reel_speed_m_per_s=1.0,

@@ -79,6 +79,7 @@ KNOWN = {
         *(f"peak_{name}" for name in SIGNALS),
         *(f"last_orbit_{name}" for name in SIGNALS),
         "pitch_mean_square",
+        "roll_mean_square",
         "terminal_libration",
         "final_speed",
         "sharpness",
@@ -610,6 +611,8 @@ def build(config: dict, path=None) -> DesignConfig:
             objective_terms.append(terms.Residual(weight, _signal(name), kind, sharpness))
     if weights.get("pitch_mean_square", 0.0):
         objective_terms.append(terms.PitchMeanSquare(weights["pitch_mean_square"]))
+    if weights.get("roll_mean_square", 0.0):
+        objective_terms.append(terms.RollMeanSquare(weights["roll_mean_square"]))
     if weights.get("terminal_libration", 0.0):
         objective_terms.append(terms.TerminalLibration(weights["terminal_libration"]))
     if weights.get("final_speed", 0.0):
