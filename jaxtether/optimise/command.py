@@ -73,7 +73,11 @@ def run(arguments) -> int:
     record = dict(config=str(arguments.config), fingerprint=config.fingerprint)
     atomic_write_text(out / RECORD, json.dumps(record, indent=2) + "\n")
     try:
-        summary = run_design(config, out, iterations=arguments.iterations)
+        # One line per iteration, flushed: a design runs for minutes, and a user who
+        # sends its output to a file and follows it should see each iteration as it ends.
+        summary = run_design(
+            config, out, iterations=arguments.iterations, log=lambda line: print(line, flush=True)
+        )
     except HistoryError as error:
         return _fail(str(error))
     print(json.dumps({k: summary[k] for k in ("start", "optimised")}, indent=2))
