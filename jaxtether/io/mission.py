@@ -637,6 +637,19 @@ class Mission:
     limits: object = None
 
     @property
+    def model(self):
+        """The nonlinear model of the mission: a `ClosedLoopModel` for a feedback law
+        (with the mission's reel and limits), else a `ModalModel`, with its forces."""
+        from ..control import AbstractFeedbackLaw, ClosedLoopModel
+        from ..models.modal import ModalModel
+
+        if isinstance(self.law, AbstractFeedbackLaw):
+            return ClosedLoopModel(
+                self.system, self.orbit, self.law, self.forces, self.reel, self.limits
+            )
+        return ModalModel(self.system, self.orbit, self.law, self.forces)
+
+    @property
     def drag(self):
         """The mission's `AerodynamicDrag` (always first in `forces`), or `None`."""
         from ..models.modal.drag import AerodynamicDrag

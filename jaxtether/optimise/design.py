@@ -26,11 +26,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ..control import AbstractFeedbackLaw, ClosedLoopModel, TrackingLaw
+from ..control import AbstractFeedbackLaw, TrackingLaw
 from ..deployment import AbstractDeploymentLaw, ChebyshevRateLaw, CombinationLaw
 from ..io.mission import Mission, dumps_mission, loads_mission
 from ..io.safety import atomic_path, atomic_write_text, file_digests
-from ..models.modal import ModalModel
 from ..simulate import simulate
 from .config import DesignConfig
 from .loop import DeploymentProblem, optimise, outcome
@@ -133,13 +132,7 @@ def verify(mission: Mission):
         mission.initial_state,
         **mission.simulate_options(),
     )
-    if isinstance(mission.law, AbstractFeedbackLaw):
-        model = ClosedLoopModel(
-            mission.system, mission.orbit, mission.law, mission.forces, mission.reel, mission.limits
-        )
-    else:
-        model = ModalModel(mission.system, mission.orbit, mission.law, mission.forces)
-    numbers = {k: float(v) for k, v in outcome(result, model).items()}
+    numbers = {k: float(v) for k, v in outcome(result, mission.model).items()}
     return result, numbers
 
 
