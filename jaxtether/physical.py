@@ -17,6 +17,7 @@ and roll $\\gamma$ from the downward local vertical). The transverse modes (metr
 kilometres of tether) are neglected.
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -69,9 +70,7 @@ def check_before_run(system, orbit, law, duration, samples: int = 2001) -> None:
 
     **Raises:** `ValueError` naming the numbers and the fix.
     """
-    times = np.linspace(0.0, float(duration), samples)
-    lengths = np.asarray(jax.vmap(lambda t: law(t).length)(jnp.asarray(times)))
-    longest = float(np.max(lengths))
+    longest = float(np.max(law_lengths(law, duration, samples)))
     perigee = float(orbit.semi_major_axis) * (1.0 - float(orbit.eccentricity))
     lowest = perigee - float(subsatellite_distance(system, longest)) - EARTH_EQUATORIAL_RADIUS
     if lowest < 0:
@@ -81,6 +80,21 @@ def check_before_run(system, orbit, law, duration, samples: int = 2001) -> None:
             f"{(perigee - EARTH_EQUATORIAL_RADIUS) / 1e3:.1f} km; shorten the tether or "
             "raise the orbit."
         )
+
+
+@eqx.filter_jit
+def _law_lengths(law, duration, samples: int):
+    return jax.vmap(lambda t: law(t).length)(jnp.linspace(0.0, duration, samples))
+
+
+def law_lengths(law, duration, samples: int = 2001) -> np.ndarray:
+    """The law's unstretched length (m) at `samples` evenly spaced times over
+    `[0, duration]` (s), ends included.
+
+    Compiled, as one program: evaluated op by op, the law's few dozen operations cost a
+    command a fifth of a second of dispatch at start-up.
+    """
+    return np.asarray(_law_lengths(law, jnp.asarray(float(duration)), samples))
 
 
 def physical_quantities(result, system, orbit) -> dict:
@@ -108,6 +122,10 @@ def physical_quantities(result, system, orbit) -> dict:
     }
 
 
+# Compiled as one program: op by op it costs a command 0.3 s of dispatch at start-up.
+_compiled_quantities = eqx.filter_jit(physical_quantities)
+
+
 def flags_from_quantities(quantities: dict, tension_only: bool) -> dict:
     """The flags (true: impossible) from `physical_quantities`; works on arrays too."""
     compression = quantities["min_tension_N"] < -COMPRESSION_TOLERANCE_N
@@ -129,9 +147,8 @@ def physical_flags(result, system, orbit) -> tuple[dict, dict]:
     (true: that impossibility happened), `quantities` the numbers of
     `physical_quantities` as floats.
     """
-    quantities = {
-        name: float(value) for name, value in physical_quantities(result, system, orbit).items()
-    }
+    computed = _compiled_quantities(result, system, orbit)
+    quantities = {name: float(value) for name, value in computed.items()}
     flags = {
         name: bool(value)
         for name, value in flags_from_quantities(quantities, system.tension_only).items()

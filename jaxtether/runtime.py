@@ -11,6 +11,10 @@ then a failed check returns NaN instead of raising. Equinox reads the variable o
 it is first imported, so it has to be set before that. Nothing is lost: `simulate` turns
 a failed or non-finite solve into a readable `SimulationError`, and a Monte Carlo run
 with NaN is recorded as failed.
+
+**Stored solves.** The persistent cache saves the compile, not the trace that has to come
+before the look-up; `jaxtether.persisted` stores the traced program of each solve beside
+it, so that a warm command skips the trace too (same numbers, bit for bit).
 """
 
 import os
@@ -18,6 +22,8 @@ import pathlib
 import sys
 
 CACHE_ENVIRONMENT_VARIABLE = "JAXTETHER_CACHE_DIR"
+STORED_SOLVES_ENVIRONMENT_VARIABLE = "JAXTETHER_STORED_SOLVES"
+"""Set to `0` to trace every solve again while keeping the compilation cache."""
 
 
 def default_cache_directory() -> pathlib.Path:
@@ -59,11 +65,19 @@ def enable_compilation_cache(directory: str | os.PathLike | None = None) -> path
 
 
 def configure(cache: bool = True, directory: str | os.PathLike | None = None) -> None:
-    """The set-up of a command: with `cache`, the NaN error mode and the persistent cache.
+    """The set-up of a command: with `cache`, the NaN error mode, the persistent cache
+    and the stored traced solves (`jaxtether.persisted`, in the cache's `traces/`
+    folder; off with `JAXTETHER_STORED_SOLVES=0`).
 
-    `cache=False` (`--no-cache`) leaves both as they are: equinox raises from runtime
-    checks and nothing is read from or written to the cache.
+    `cache=False` (`--no-cache`) leaves all three as they are: equinox raises from
+    runtime checks and nothing is read from or written to the cache.
     """
     if cache:
-        errors_as_nan()
-        enable_compilation_cache(directory)
+        nan_mode = errors_as_nan()
+        path = enable_compilation_cache(directory)
+        if nan_mode and os.environ.get(STORED_SOLVES_ENVIRONMENT_VARIABLE, "1") != "0":
+            # Traced solves beside the compiled ones (jaxtether.persisted); only in the
+            # NaN mode, whose programs hold no host callback and so can be exported.
+            from . import persisted
+
+            persisted.enable(path / "traces")

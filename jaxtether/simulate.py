@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from . import _validation, physical
+from . import _validation, persisted, physical
 from .control import AbstractFeedbackLaw, ClosedLoopModel, Reel, ReelLimits
 from .defaults import DEFAULT_ATOL as DEFAULT_ATOL
 from .defaults import DEFAULT_MAX_STEPS as DEFAULT_MAX_STEPS
@@ -64,12 +64,14 @@ def solve(
     `internal_error` code of diffrax) and the saved series NaN.
     """
     _check_solve_arguments(duration, rtol, atol, num_saves, max_steps)
-    return _solve(
+    arguments = (
         model,
         initial_state,
         jnp.asarray(duration, dtype=float),
         jnp.asarray(rtol, dtype=float),
         jnp.asarray(atol, dtype=float),
+    )
+    options = dict(
         num_saves=num_saves,
         solver=default_solver() if solver is None else solver,
         max_steps=max_steps,
@@ -78,6 +80,12 @@ def solve(
         # compilation cache, so it is off unless asked for.
         progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
     )
+    if not progress:
+        # The commands keep traced solves on disk (jaxtether.persisted); None: not here.
+        result = persisted.solve(_solve, arguments, options)
+        if result is not None:
+            return result
+    return _solve(*arguments, **options)
 
 
 def _check_tolerance(name: str, value) -> None:
@@ -420,8 +428,9 @@ def simulate(
         )
     else:
         # The length of a prescribed law is known before the run: check it now.
-        _check_law_over(law, system, duration)
-        _check_amplitudes(initial_state, law)
+        lengths = physical.law_lengths(law, duration)
+        _check_law_over(lengths, system)
+        _check_amplitudes(initial_state, float(lengths[0]))
         physical.check_before_run(system, orbit, law, duration)
         model = ModalModel(system, orbit, law, tuple(forces))
         if equations == "linearised":
@@ -443,9 +452,8 @@ def simulate(
     return result
 
 
-def _check_law_over(law, system, duration) -> None:
-    times = np.linspace(0.0, duration, 2001)
-    lengths = np.asarray(jax.vmap(lambda t: law(t).length)(jnp.asarray(times)))
+def _check_law_over(lengths, system) -> None:
+    """`lengths`: the law's lengths (m) over the run (`physical.law_lengths`)."""
     if not np.all(np.isfinite(lengths)) or np.min(lengths) <= 0:
         raise ValueError(
             "the deployment law reaches zero or non-finite length within the duration; "
@@ -459,9 +467,9 @@ def _check_law_over(law, system, duration) -> None:
         )
 
 
-def _check_amplitudes(initial_state, law) -> None:
-    """Initial modal amplitudes larger than the tether itself describe no tether."""
-    length = float(law(0.0).length)
+def _check_amplitudes(initial_state, length: float) -> None:
+    """Initial modal amplitudes larger than the tether itself (`length`, m) describe no
+    tether."""
     for name in ("in_plane", "out_of_plane"):
         value = getattr(initial_state, name)
         if value is None:
