@@ -9,6 +9,7 @@ import pytest
 
 import jaxtether as jt
 from jaxtether.control import (
+    AxialDamping,
     ClosedLoopModel,
     Reel,
     ReelLimits,
@@ -331,6 +332,27 @@ def test_mission_files_build_feedback_laws_and_reject_misplaced_keys():
                 law='type = "fixed"\ninitial_length_km = 10.0\nroll_gain = 1.0', extra=""
             )
         )
+    # The axial damping (eq. R11) takes the mission's EA and subsatellite mass; it is
+    # a tracking key only, and a negative ratio is refused.
+    damped = loads_mission(
+        _MISSION.format(
+            law='type = "tracking"\nreference = "fixed"\ninitial_length_km = 10.0\n'
+            "axial_damping_ratio = 1.5",
+            extra="",
+        )
+    )
+    assert tracking.law.axial_damping is None
+    damping = damped.law.axial_damping
+    assert float(damping.damping_ratio) == 1.5
+    assert float(damping.axial_stiffness) == float(damped.system.axial_stiffness)
+    assert float(damping.mass) == float(damped.system.subsatellite_mass)
+    for law in (
+        'type = "fixed"\ninitial_length_km = 10.0\naxial_damping_ratio = 1.0',
+        'type = "tracking"\nreference = "fixed"\ninitial_length_km = 10.0\n'
+        "axial_damping_ratio = -1.0",
+    ):
+        with pytest.raises(MissionError, match="law.axial_damping_ratio"):
+            loads_mission(_MISSION.format(law=law, extra=""))
 
 
 # -- the roll feedforward (eq. R10) ---------------------------------------------------
@@ -379,7 +401,91 @@ def _observation(length, rate, roll, roll_rate):
         roll_rate=jnp.asarray(roll_rate, dtype=float),
         tension_shuttle=zero,
         tension_subsatellite=zero,
+        strain=zero,
+        strain_rate=zero,
     )
+
+
+def _axial_decay(damping_ratio):
+    """Damping ratio and frequency (rad/s) of the strain's oscillation about its static
+    value on a held 2 km tether (N = 0, circular orbit), from its successive extremes."""
+    system = _system()
+    length = 2e3
+    law = TrackingLaw(
+        jt.FixedLength(length),
+        OMEGA,
+        length_gain=4.0,
+        rate_gain=3.0,
+        axial_damping=AxialDamping(damping_ratio, system.axial_stiffness, system.subsatellite_mass),
+    )
+    static = float(ClosedLoopModel(system, ORBIT, law).static_strain(0.0))
+    state = jt.TetherState(0, strain=1.5 * static)
+    result = jt.simulate(
+        system, ORBIT, law, state, duration=60.0, num_saves=6001, rtol=1e-11, atol=1e-12
+    )
+    deviation = np.asarray(result.strain) - static
+    times = np.asarray(result.time)
+    # Extremes of the oscillation, refined by a parabola through the three saves.
+    inner = np.abs(deviation[1:-1])
+    peaks = np.nonzero((inner > np.abs(deviation[:-2])) & (inner >= np.abs(deviation[2:])))[0] + 1
+    values, at = [], []
+    for i in peaks:
+        a, b, c = np.abs(deviation[i - 1 : i + 2])
+        shift = 0.5 * (a - c) / (a - 2 * b + c)
+        values.append(b - 0.25 * (a - c) * shift)
+        at.append(times[i] + shift * (times[1] - times[0]))
+    half_period = np.mean(np.diff(at))
+    # |u| at successive extremes falls by exp(-zeta w_n * T_d / 2); w_d = pi / (T_d / 2).
+    decrement = -np.polyfit(at, np.log(values), 1)[0] * half_period
+    zeta = decrement / np.hypot(np.pi, decrement)
+    damped_frequency = np.pi / half_period
+    frequency = damped_frequency / np.sqrt(1.0 - zeta**2)
+    expected_frequency = float(
+        jnp.sqrt(system.axial_stiffness / (system.subsatellite_mass * length))
+    )
+    return zeta, frequency, expected_frequency
+
+
+def test_axial_damping_gradient_against_central_differences():
+    # d/d(zeta, k_v) of the strain's mean-square swing and the final rate over 40 s of
+    # the held 2 km tether of `_axial_decay` (N = 0), forward mode against central
+    # differences (h = 1e-4 relative, rtol 1e-11): errors about 1e-7, so 1e-5.
+    system = _system()
+    law = TrackingLaw(jt.FixedLength(2e3), OMEGA, length_gain=4.0, rate_gain=3.0)
+    static = float(ClosedLoopModel(system, ORBIT, law).static_strain(0.0))
+    state = jt.TetherState(0, strain=1.5 * static)
+
+    def objective(gains):
+        damping = AxialDamping(gains[0], system.axial_stiffness, system.subsatellite_mass)
+        damped = TrackingLaw(jt.FixedLength(2e3), OMEGA, 4.0, gains[1], axial_damping=damping)
+        result = jt.solve(
+            ClosedLoopModel(system, ORBIT, damped),
+            state,
+            40.0,
+            num_saves=81,
+            rtol=1e-11,
+            atol=1e-12,
+            adjoint=diffrax.ForwardMode(),
+        )
+        swing = (result.strain - static) / static
+        return jnp.stack([jnp.mean(swing**2), result.length_rate[-1]])
+
+    jacobian = _jacobian_against_central_differences(objective, jnp.array([0.3, 3.0]))
+    assert jacobian[0, 0] < 0  # more damping, less swing
+
+
+def test_axial_damping_gives_the_damping_ratio_of_eq_r11():
+    # Eq. (R11) makes the stretch a damped oscillator of ratio zeta at
+    # w_a = sqrt(EA / (m_b L)). The model's axial mode carries the tether's own mass
+    # (rho L = 3 kg beside m_b = 150 kg: about 1 % lower w, 1 % lower zeta) and the slow
+    # length loop (2 W, 500x slower): so 3 % on both, and without the term no decay
+    # beyond 0.002 (the elastic tether keeps its energy).
+    zeta, frequency, expected = _axial_decay(0.1)
+    assert abs(zeta - 0.1) < 0.003, zeta
+    assert abs(frequency / expected - 1.0) < 0.03, (frequency, expected)
+    undamped, frequency, _ = _axial_decay(0.0)
+    assert abs(undamped) < 0.002, undamped
+    assert abs(frequency / expected - 1.0) < 0.03
 
 
 def test_chebyshev_start_window_starts_the_reel_from_rest():

@@ -11,6 +11,7 @@ from .base import AbstractFeedbackLaw as AbstractFeedbackLaw
 from .base import Observation as Observation
 from .base import Reel as Reel
 from .base import ReelLimits as ReelLimits
+from .laws import AxialDamping as AxialDamping
 from .laws import RuppTensionLaw as RuppTensionLaw
 from .laws import TrackingLaw as TrackingLaw
 from .model import ClosedLoopModel as ClosedLoopModel

@@ -14,7 +14,8 @@ class Observation(eqx.Module):
 
     **Fields:** `time` $t$ (s); `length` $L$ (m, unstretched) and `length_rate` $\\dot L$
     (m/s, positive paying out); `pitch`, `roll` (rad) and `pitch_rate`, `roll_rate`
-    (rad/s); `tension_shuttle` (N, at the reel) and `tension_subsatellite` (N).
+    (rad/s); `tension_shuttle` (N, at the reel) and `tension_subsatellite` (N);
+    `strain` (the uniform axial strain $\\epsilon$) and `strain_rate` (1/s).
     """
 
     time: Float[Array, ""]
@@ -26,6 +27,8 @@ class Observation(eqx.Module):
     roll_rate: Float[Array, ""]
     tension_shuttle: Float[Array, ""]
     tension_subsatellite: Float[Array, ""]
+    strain: Float[Array, ""]
+    strain_rate: Float[Array, ""]
 
 
 class AbstractFeedbackLaw(eqx.Module):

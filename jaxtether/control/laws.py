@@ -2,6 +2,7 @@
 
 from typing import ClassVar, Literal
 
+import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
@@ -125,6 +126,41 @@ class RuppTensionLaw(AbstractFeedbackLaw):
         )
 
 
+class AxialDamping(eqx.Module):
+    """Damping of the tether's axial vibration through the reel (rate control, eq. R11).
+
+    $\\ddot L_c \\mathrel{+}= 2\\zeta\\,\\omega_a L\\dot\\epsilon$ with the axial frequency
+    $\\omega_a = \\sqrt{EA / (m_b L)}$ of the subsatellite on the stretched tether: the
+    reel pays out while the strain grows, so its speed follows the stretch $L\\epsilon$
+    like a dashpot between the reel and the ground, and the axial oscillation of the
+    stretch decays with damping ratio $\\zeta$ (docs/physics.md, R11). The schedule in
+    $\\omega_a$ keeps the ratio the same at every length; a constant gain would
+    over-damp the long tether, whose reel would then follow the slow change of the
+    quasi-static strain by kilometres.
+
+    **Fields:** `damping_ratio` $\\zeta$ (dimensionless); `axial_stiffness` $EA$ (N);
+    `mass` $m_b$ (kg), the subsatellite's.
+    """
+
+    damping_ratio: Float[Array, ""]
+    axial_stiffness: Float[Array, ""]
+    mass: Float[Array, ""]
+
+    def __init__(self, damping_ratio: ArrayLike, axial_stiffness: ArrayLike, mass: ArrayLike):
+        self.damping_ratio = _array(damping_ratio)
+        self.axial_stiffness = _array(axial_stiffness)
+        self.mass = _array(mass)
+
+    def frequency(self, length) -> Float[Array, ""]:
+        """$\\omega_a$ (rad/s) at the unstretched length `length` (m)."""
+        return jnp.sqrt(self.axial_stiffness / (self.mass * length))
+
+    def acceleration(self, observation: Observation) -> Float[Array, ""]:
+        """The reel acceleration (m/s^2) of eq. (R11)."""
+        length = observation.length
+        return 2.0 * self.damping_ratio * self.frequency(length) * length * observation.strain_rate
+
+
 class TrackingLaw(AbstractFeedbackLaw):
     """A reference trajectory plus feedback on length, rate and libration (rate control).
 
@@ -158,6 +194,9 @@ class TrackingLaw(AbstractFeedbackLaw):
       follows the roll modulation without the lag of the rate loop, so `rate_gain` can
       stay low (a rate loop slow against the string and axial modes) while the roll
       term, at $4\\Omega$, still acts in phase.
+    - `axial_damping`: an `AxialDamping` (default `None`: off), eq. (R11), added to
+      the command: damps the axial vibration that a retrieval otherwise lets grow into
+      compression (docs/missions.md).
     """
 
     mode: ClassVar[Literal["rate", "tension"]] = "rate"
@@ -170,6 +209,7 @@ class TrackingLaw(AbstractFeedbackLaw):
     roll_gain: Float[Array, ""]
     reference_pitch: Float[Array, ""]
     feedforward: Float[Array, ""] | None
+    axial_damping: AxialDamping | None
 
     def __init__(
         self,
@@ -182,6 +222,7 @@ class TrackingLaw(AbstractFeedbackLaw):
         roll_gain: ArrayLike = 0.0,
         reference_pitch: ArrayLike = 0.0,
         feedforward: ArrayLike | None = None,
+        axial_damping: AxialDamping | None = None,
     ):
         self.reference = reference
         self.mean_motion = _array(mean_motion)
@@ -192,6 +233,7 @@ class TrackingLaw(AbstractFeedbackLaw):
         self.roll_gain = _array(roll_gain)
         self.reference_pitch = _array(reference_pitch)
         self.feedforward = None if feedforward is None else _array(feedforward)
+        self.axial_damping = axial_damping
 
     @property
     def initial_length(self):
@@ -243,8 +285,11 @@ class TrackingLaw(AbstractFeedbackLaw):
             + self.length_gain * omega**2 * (reference.length - observation.length)
             + self.rate_gain * omega * (self.target_rate(t, observation) - observation.length_rate)
         )
-        # The feedforward is skipped (not multiplied by zero) when off, so that the
-        # laws without it compute exactly what they did before it existed.
-        if self.feedforward is None:
-            return command
-        return command + self.feedforward * self.roll_rate_derivative(observation)
+        # The feedforward and the axial damping are skipped (not multiplied by zero)
+        # when off, so that the laws without them compute exactly what they did before
+        # they existed.
+        if self.feedforward is not None:
+            command = command + self.feedforward * self.roll_rate_derivative(observation)
+        if self.axial_damping is not None:
+            command = command + self.axial_damping.acceleration(observation)
+        return command

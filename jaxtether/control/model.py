@@ -95,6 +95,8 @@ class ClosedLoopModel(AbstractModel):
             roll_rate=qdot[1],
             tension_shuttle=tension_a,
             tension_subsatellite=tension_b,
+            strain=q[2],
+            strain_rate=qdot[2],
         )
         command = self.law(t, observation)
         if self.law.mode == "tension":

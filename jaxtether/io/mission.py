@@ -205,6 +205,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                 "feedforward_gain",
             )
         },
+        "axial_damping_ratio": Key(
+            NUMBER, check=_nonnegative, allowed=">= 0 (tracking: eq. R11; default off)"
+        ),
         "target_length_km": Key(
             list,
             check=lambda v: len(v) > 0 and all(_is_number(x) and x > 0 for x in v),
@@ -530,6 +533,7 @@ def _check_consistency(mission: dict) -> None:
             "roll_gain",
             "reference_pitch_deg",
             "feedforward_gain",
+            "axial_damping_ratio",
         )
     elif law["type"] == "rupp_tension":
         needs = ("target_length_km", "gains")
@@ -839,10 +843,17 @@ def _prescribed_law(kind: str, law_table: dict, orbit: KeplerOrbit):
 
 def _law(kind: str, law_table: dict, orbit: KeplerOrbit, system: TetherSystem):
     """The [law]: a prescribed law, or a feedback law of `jaxtether.control`."""
-    from ..control import RuppTensionLaw, TrackingLaw
+    from ..control import AxialDamping, RuppTensionLaw, TrackingLaw
 
     if kind == "tracking":
         reference = _prescribed_law(law_table["reference"], law_table, orbit)
+        damping = None
+        if "axial_damping_ratio" in law_table:
+            damping = AxialDamping(
+                law_table["axial_damping_ratio"],
+                system.axial_stiffness,
+                system.subsatellite_mass,
+            )
         gains = {
             name: law_table[name]
             for name in ("length_gain", "rate_gain", "pitch_gain", "pitch_rate_gain", "roll_gain")
@@ -853,6 +864,7 @@ def _law(kind: str, law_table: dict, orbit: KeplerOrbit, system: TetherSystem):
             orbit.mean_motion,
             reference_pitch=np.deg2rad(law_table.get("reference_pitch_deg", 0.0)),
             feedforward=law_table.get("feedforward_gain"),
+            axial_damping=damping,
             **gains,
         )
     if kind == "rupp_tension":
