@@ -10,15 +10,20 @@ persistent cache. The numbers are those of the traced solve bit for bit
 (tests/test_persisted.py), because it is the same program.
 
 The commands turn this on with the compilation cache (`jaxtether.runtime.configure`);
-`--no-cache` leaves both off, and so does the library unless asked (`enable`). A stored
-program is used only for the same program: its name is a SHA-256 of everything that
-decides it (this package's source, the versions of JAX, jaxlib, equinox and diffrax,
-equinox's error mode, the float64 switch, the backend, the solve's static options, the
-model's structure and constant fields, and the shapes and dtypes of its arrays). A
-solve inside a trace (`jax.jit`, `jax.vmap`, a gradient), one with a progress bar (a
-host callback, which cannot be exported), or one whose constants have no stable text
-takes the ordinary path, and so does any solve whose stored program cannot be read or
-called.
+`--no-cache` or `JAXTETHER_STORED_SOLVES=0` leaves it off, and so does the library
+unless asked (`enable`). A stored program is used only for the same program: its name
+is a SHA-256 of everything that decides it (this package's source; the versions of JAX,
+jaxlib, equinox, diffrax, lineax, optimistix and NumPy; equinox's error mode; the JAX
+options that change a trace (float64, matmul precision, rank and dtype promotion); the
+backend; the solve's static options; the model's structure and constant fields; the
+shapes and dtypes of its arrays). What the key cannot see is never stored: a solve
+inside a trace (`jax.jit`, `jax.vmap`, a gradient), one with a progress bar (a host
+callback, which cannot be exported), one that holds a class from outside this package
+and those libraries (a user's own law or force, whose code could change under the same
+name), a function, or an array among its static options (whose text is rounded). A
+program that cannot be exported, read or called is traced as usual, with a
+`RuntimeWarning`, and not tried again in the process; its file is removed, so that
+another run stores it afresh.
 """
 
 import dataclasses
@@ -30,6 +35,7 @@ import pathlib
 import platform
 import sys
 import tempfile
+import warnings
 from importlib import metadata
 
 import diffrax
@@ -40,6 +46,22 @@ import jax.core
 from .result import SimulationResult
 
 _directory: pathlib.Path | None = None
+# Programs read or exported in this process, and keys that failed (not retried).
+_programs: dict = {}
+_failed: set = set()
+# The libraries whose code is in a traced solve but not in this package's source.
+_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "lineax", "optimistix", "numpy")
+# JAX options that change what a trace produces.
+_TRACING_OPTIONS = (
+    "jax_enable_x64",
+    "jax_default_matmul_precision",
+    "jax_numpy_rank_promotion",
+    "jax_numpy_dtype_promotion",
+)
+# Only classes whose code the key covers: this package's (source digest) and the
+# libraries' (versions). A user's own law or force could change its code under the
+# same name, so a solve that holds one is not stored.
+_KNOWN_MODULES = {"jaxtether", "diffrax", "equinox", "lineax", "optimistix", "builtins"}
 # A stored program is one file: a line of JSON (the result's static fields and which
 # optional fields are present), then the serialized module.
 _SUFFIX = ".jaxexport"
@@ -72,7 +94,7 @@ def _environment() -> str:
     for path in sorted(package.rglob("*.py")):
         digest.update(str(path.relative_to(package)).encode())
         digest.update(path.read_bytes())
-    versions = {name: metadata.version(name) for name in ("jax", "jaxlib", "equinox", "diffrax")}
+    versions = {name: metadata.version(name) for name in _LIBRARIES}
     return json.dumps(
         dict(
             source=digest.hexdigest(),
@@ -80,21 +102,44 @@ def _environment() -> str:
             machine=platform.machine(),
             **versions,
             eqx_on_error=os.environ.get("EQX_ON_ERROR", ""),
-            x64=bool(jax.config.read("jax_enable_x64")),
             backend=jax.default_backend(),
         )
     )
 
 
-def _describe(tree) -> str | None:
-    """Stable text of a pytree's structure and constant leaves, or `None` if it has none.
+def _configuration() -> str:
+    # Read at every solve: the promotion modes can change inside a context manager.
+    return ";".join(f"{name}={getattr(jax.config, name)}" for name in _TRACING_OPTIONS)
 
-    An object whose text holds its memory address (a function, say) differs from one
-    process to the next: such a solve is not stored (it would never be found again).
-    """
+
+def _classes(treedef):
+    """The classes of a treedef's nodes, recursively."""
+    data = treedef.node_data()
+    if data is not None:
+        yield data[0]
+    for child in treedef.children():
+        yield from _classes(child)
+
+
+def _known(kind) -> bool:
+    return kind.__module__.split(".")[0] in _KNOWN_MODULES
+
+
+def _describe(tree) -> str | None:
+    """Exact text of a pytree's structure and constant leaves, or `None` where there is
+    none: a class from outside the known modules, a leaf that is not a plain number,
+    string or known object, an array (whose text is rounded), or a function (whose text
+    holds an address or only a name)."""
     leaves, treedef = jax.tree.flatten(tree, is_leaf=lambda x: x is None)
+    if not all(_known(kind) for kind in _classes(treedef)):
+        return None
+    for leaf in leaves:
+        if eqx.is_array(leaf) or not _known(type(leaf)) or callable(leaf):
+            return None
     text = str(treedef) + "|" + "|".join(repr(leaf) for leaf in leaves)
-    return None if " at 0x" in text else text
+    if any(mark in text for mark in (" at 0x", "<function", "<lambda", "array(", "Array(")):
+        return None
+    return text
 
 
 def _aval(leaf) -> str:
@@ -141,6 +186,7 @@ def _write(path: pathlib.Path, header: dict, blob: bytes | bytearray) -> None:
             file.write(json.dumps(header).encode() + b"\n" + blob)
             file.flush()
             os.fsync(file.fileno())
+        os.chmod(temporary, 0o644)  # as the compilation cache's files: others may read
         os.replace(temporary, path)
     except BaseException:
         pathlib.Path(temporary).unlink(missing_ok=True)
@@ -165,18 +211,28 @@ def solve(function, arguments: tuple, options: dict) -> SimulationResult | None:
         return None
     key = hashlib.sha256(
         "\n".join(
-            [_environment(), str(treedef), described, ";".join(_aval(x) for x in leaves)]
+            [
+                _environment(),
+                _configuration(),
+                str(treedef),
+                described,
+                ";".join(_aval(x) for x in leaves),
+            ]
         ).encode()
     ).hexdigest()
+    if key in _failed:
+        return None
     path = _directory / f"{key}{_SUFFIX}"
-    stored = path.exists()
-    static: dict = {}
+    stored = key not in _programs and path.exists()
     try:
-        if stored:
+        if key in _programs:
+            exported, static = _programs[key]
+        elif stored:
             header, _, blob = path.read_bytes().partition(b"\n")
             static = json.loads(header)
             exported = jax.export.deserialize(bytearray(blob))
         else:
+            static = {}
 
             def flat(*leaves):
                 inputs = eqx.combine(jax.tree.unflatten(treedef, leaves), constant)
@@ -184,11 +240,23 @@ def solve(function, arguments: tuple, options: dict) -> SimulationResult | None:
 
             exported = jax.export.export(jax.jit(flat))(*leaves)
             _write(path, static, exported.serialize())
-        return _unpack(exported.call(*leaves), static)
-    except Exception:
+        result = _unpack(exported.call(*leaves), static)
+    except Exception as error:
         # An unreadable or unexportable program (or static fields that are not JSON):
         # the ordinary path instead, which raises again if the error is the solve's
-        # own. A stored file that failed is removed, so the next run stores it afresh.
-        if stored:
+        # own. The file is removed, so that another run stores it afresh, and the key
+        # is not tried again in this process.
+        _failed.add(key)
+        try:
             path.unlink(missing_ok=True)
+        except OSError:
+            pass
+        warnings.warn(
+            f"jaxtether: a stored solve could not be used ({type(error).__name__}: "
+            f"{error}); the solve is traced instead.",
+            RuntimeWarning,
+            stacklevel=3,
+        )
         return None
+    _programs[key] = (exported, static)
+    return result

@@ -5,10 +5,12 @@ import os
 import pathlib
 import subprocess
 import sys
+import warnings
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import jaxtether as jt
 from jaxtether import persisted
@@ -90,6 +92,10 @@ def test_a_stored_solve_gives_the_traced_numbers_bit_for_bit(tmp_path):
     assert csv.count(b"\n") == 22  # header and 21 saves
 
 
+class _OwnLaw(jt.UniformLaw):
+    """A user's law: the package's uniform law under another name and module."""
+
+
 def _small_problem():
     system = jt.TetherSystem.shuttle_subsatellite(num_modes=1)
     orbit = jt.KeplerOrbit.circular(220e3)
@@ -106,8 +112,16 @@ def test_solves_inside_a_trace_are_not_stored(tmp_path):
             lambda p: jt.solve(model, jt.TetherState(1, pitch=p), 100.0, num_saves=5).pitch
         )(pitches)
         # In this test process equinox raises from runtime checks (host callbacks,
-        # which cannot be exported): a concrete solve falls back to tracing as well.
-        single = jt.solve(model, state, 100.0, num_saves=5)
+        # which cannot be exported): a concrete solve falls back to tracing as well,
+        # and says so.
+        with pytest.warns(RuntimeWarning, match="stored solve could not be used"):
+            single = jt.solve(model, state, 100.0, num_saves=5)
+        # A law of the user's own (a class outside the package, whose code the key
+        # does not cover) is never stored: not even tried, so no warning.
+        own = jt.ModalModel(model.system, model.orbit, _OwnLaw(1e3, 1.0, 2e3))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            jt.solve(own, state, 100.0, num_saves=5)
     finally:
         persisted.disable()
     assert list(tmp_path.iterdir()) == []
