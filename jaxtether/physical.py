@@ -60,17 +60,20 @@ def subsatellite_distance(system, length, strain=0.0):
     return length * (1.0 + strain) - attachment
 
 
-def check_before_run(system, orbit, law, duration, samples: int = 2001) -> None:
+def check_before_run(system, orbit, law, duration, samples: int = 2001, lengths=None) -> None:
     """Reject a run whose subsatellite would reach the ground (or leave the atmosphere
     models' range, which starts at the surface) whatever the dynamics.
 
     The lowest possible altitude is that of a subsatellite straight below S at the
     perigee, with the longest unstretched length of the law over `duration` (s),
-    sampled at `samples` times.
+    sampled at `samples` times, or taken from `lengths` (m) when the caller has them
+    already (`law_lengths`).
 
     **Raises:** `ValueError` naming the numbers and the fix.
     """
-    longest = float(np.max(law_lengths(law, duration, samples)))
+    if lengths is None:
+        lengths = law_lengths(law, duration, samples)
+    longest = float(np.max(lengths))
     perigee = float(orbit.semi_major_axis) * (1.0 - float(orbit.eccentricity))
     lowest = perigee - float(subsatellite_distance(system, longest)) - EARTH_EQUATORIAL_RADIUS
     if lowest < 0:

@@ -431,7 +431,7 @@ def simulate(
         lengths = physical.law_lengths(law, duration)
         _check_law_over(lengths, system)
         _check_amplitudes(initial_state, float(lengths[0]))
-        physical.check_before_run(system, orbit, law, duration)
+        physical.check_before_run(system, orbit, law, duration, lengths=lengths)
         model = ModalModel(system, orbit, law, tuple(forces))
         if equations == "linearised":
             model = LinearisedModel(model, reference_pitch)
