@@ -7,7 +7,8 @@ For a fixed length L (20 km and 100 km) on the Fig. 2(c) orbit (circular, equato
 - the boundary-value solution of `jaxtether.validation.solve_static_drag` (a string
   with the local tension, docs/drag.md section 10, eqs. D17-D22),
 - the modal model's static equilibrium: the root of its own accelerations at zero
-  rates, $\\ddot q(q, 0) = 0$, by Newton's method on pitch, strain and $B_n$,
+  rates, $\\ddot q(q, 0) = 0$, by Newton's method on pitch, strain and $B_n$, with the
+  paper's uniform strain and with the quasi-static one (docs/physics.md, P20-P23),
 - the bead chain's static equilibrium: the root of its nodes' accelerations at zero
   rates, by Newton's method on the in-plane node positions.
 
@@ -19,7 +20,7 @@ its end segments). Run:
 
     python experiments/static_drag_check.py [--quick]
 
-(about 8 minutes of CPU time, mostly compiling the Newton Jacobians of N = 16 and the
+(about 10 minutes of CPU time, mostly compiling the Newton Jacobians of N = 16 and the
 finest chains; --quick, only the coarsest resolutions, about 3.)
 """
 
@@ -42,9 +43,9 @@ ATMOSPHERE = fit_exponential(PiecewiseExponentialAtmosphere.standard(), 120e3, 1
 DRAG = AerodynamicDrag(ATMOSPHERE)
 
 
-def modal_equilibrium(length, num_modes):
+def modal_equilibrium(length, num_modes, axial_strain="uniform"):
     """Pitch (rad), largest deflection (m), end tensions (N), residual of the modal root."""
-    system = jt.TetherSystem.shuttle_subsatellite(num_modes=num_modes)
+    system = jt.TetherSystem.shuttle_subsatellite(num_modes=num_modes, axial_strain=axial_strain)
     model = jt.ModalModel(system, ORBIT, jt.FixedLength(length), forces=(DRAG,))
     n = system.num_coordinates
     in_plane = np.array([0, 2, *range(3 + num_modes, 3 + 2 * num_modes)])
@@ -71,7 +72,7 @@ def modal_equilibrium(length, num_modes):
     xi = np.linspace(0.0, 1.0, 4001)
     shapes = np.sqrt(2.0) * np.sin(np.outer(xi, np.pi * np.arange(1, num_modes + 1)))
     deflection = float(np.max(np.abs(shapes @ modes)))
-    tension_a, tension_b = model.end_tensions(0.0, q)
+    tension_a, tension_b = model.end_tensions(0.0, q, jnp.zeros(n))
     return dict(
         pitch=float(q[0]),
         deflection=deflection,
@@ -173,15 +174,16 @@ def main():
             exact.tension_shuttle,
             exact.tension_subsatellite,
         )
-        for num_modes in (4,) if options.quick else (4, 8, 16):
-            result = modal_equilibrium(length, num_modes)
-            row(
-                length,
-                f"modal N = {num_modes}",
-                result,
-                exact.tension_shuttle,
-                exact.tension_subsatellite,
-            )
+        for axial_strain in ("uniform", "quasi-static"):
+            for num_modes in (4,) if options.quick else (4, 8, 16):
+                result = modal_equilibrium(length, num_modes, axial_strain)
+                row(
+                    length,
+                    f"modal N = {num_modes}, {axial_strain} strain",
+                    result,
+                    exact.tension_shuttle,
+                    exact.tension_subsatellite,
+                )
         segments = (length / 20,) if options.quick else (length / 20, length / 40, length / 80)
         for segment in segments:
             result = chain_equilibrium(length, segment, exact)

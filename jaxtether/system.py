@@ -1,5 +1,7 @@
 """End bodies and tether: the fixed physical description of the system."""
 
+from typing import Any
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -36,6 +38,9 @@ class TetherSystem(eqx.Module):
     - `quadrature_points`: Gauss-Legendre nodes along the tether (static); `None`
       picks $\\max(24, 6N + 8)$, which integrates the modal products to round-off
       (checked in `tests/test_modal_model.py`).
+    - `axial_strain`: `"uniform"` (the default: the paper's single uniform strain) or
+      `"quasi-static"`: a non-uniform strain along the tether whose variation balances
+      the instantaneous axial loads (static; `docs/physics.md`, eqs. P20-P23).
     """
 
     shuttle_mass: Float[Array, ""]
@@ -47,6 +52,7 @@ class TetherSystem(eqx.Module):
     num_modes: int = eqx.field(static=True)
     tension_only: bool = eqx.field(static=True)
     quadrature_points: int = eqx.field(static=True)
+    axial_strain: str = eqx.field(static=True)
 
     def __init__(
         self,
@@ -59,6 +65,7 @@ class TetherSystem(eqx.Module):
         num_modes: int = 4,
         tension_only: bool = False,
         quadrature_points: int | None = None,
+        axial_strain: str = "uniform",
     ):
         self.shuttle_mass = jnp.asarray(shuttle_mass, dtype=float)
         self.subsatellite_mass = jnp.asarray(subsatellite_mass, dtype=float)
@@ -75,6 +82,18 @@ class TetherSystem(eqx.Module):
         if quadrature_points < 2:
             raise ValueError(f"quadrature_points = {quadrature_points}; use at least 2.")
         self.quadrature_points = int(quadrature_points)
+        if axial_strain not in ("uniform", "quasi-static"):
+            raise ValueError(
+                f"axial_strain = {axial_strain!r}; use 'uniform' (the paper's single strain)"
+                " or 'quasi-static' (a strain that varies along the tether with the loads)."
+            )
+        self.axial_strain = str(axial_strain)
+        if self.axial_shapes >= self.quadrature_points:
+            raise ValueError(
+                f"axial_strain = 'quasi-static' with num_modes = {self.num_modes} needs more"
+                f" than {self.axial_shapes} quadrature points (quadrature_points ="
+                f" {self.quadrature_points})."
+            )
 
     def __check_init__(self):
         _validation.require_positive("shuttle_mass", self.shuttle_mass, "kg")
@@ -98,12 +117,18 @@ class TetherSystem(eqx.Module):
                 "subsatellite_drag_area": "m^2",
             },
         )
-        return text[:-1] + f", num_modes={self.num_modes}, tension_only={self.tension_only})"
+        axial = f", axial_strain={self.axial_strain!r}" if self.axial_shapes else ""
+        return text[:-1] + f", num_modes={self.num_modes}{axial}, tension_only={self.tension_only})"
 
     @property
     def total_mass(self) -> Float[Array, ""]:
         """$m = m_a + m_b$ (kg), constant during deployment."""
         return self.shuttle_mass + self.subsatellite_mass
+
+    @property
+    def axial_shapes(self) -> int:
+        """$K$, the shapes of the quasi-static axial strain (eq. P20); 0 if uniform."""
+        return 0 if self.axial_strain == "uniform" else 2 * self.num_modes + 3
 
     @property
     def num_coordinates(self) -> int:
@@ -121,7 +146,7 @@ class TetherSystem(eqx.Module):
         lists the sources.
         """
         line_density = 1.5e-3
-        parameters = dict(
+        parameters: dict[str, Any] = dict(
             shuttle_mass=2.0e5,
             subsatellite_mass=150.0,
             line_density=line_density,

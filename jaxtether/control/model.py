@@ -83,8 +83,10 @@ class ClosedLoopModel(AbstractModel):
         modal_state, length, rate = self._split(y)
         at_rest = self.modal(LengthHistory(length, rate, jnp.zeros_like(length)))
         q, qdot = at_rest.unpack(modal_state)
-        # The tensions depend on the length, not on its acceleration (eq. P14).
-        tension_a, tension_b = at_rest.end_tensions(t, q)
+        # The tensions of eq. (P14) depend on the length, not on its acceleration; with
+        # axial shapes, their quasi-static loads (eq. P22) are taken at zero reel
+        # acceleration, the one value known before the command.
+        tension_a, tension_b = at_rest.end_tensions(t, q, qdot)
         observation = Observation(
             time=t,
             length=length,
@@ -147,7 +149,7 @@ class ClosedLoopModel(AbstractModel):
         command, _, modal = self.control(t, y)
         modal_state, length, rate = self._split(y)
         q, qdot = modal.unpack(modal_state)
-        tension_a, tension_b = modal.end_tensions(t, q)
+        tension_a, tension_b = modal.end_tensions(t, q, qdot)
         return ModelOutputs(
             coordinates=q,
             velocities=qdot,

@@ -123,6 +123,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             int, default=4, check=lambda n: 0 <= n <= 32, allowed="a whole number 0..32"
         ),
         "tension_only": Key(bool, default=False),
+        "axial_strain": Key(
+            str,
+            default="uniform",
+            check=lambda s: s in ("uniform", "quasi-static"),
+            allowed="'uniform' or 'quasi-static'",
+            doc="the paper's single uniform strain, or one that varies along the tether"
+            " with the loads (docs/physics.md, eqs. P20-P23)",
+        ),
         "damping_time_s": Key(
             NUMBER,
             default=0.0,
@@ -702,6 +710,7 @@ def _build(table: dict) -> Mission:
             subsatellite_drag_area=system_table["subsatellite_drag_area_m2"],
             num_modes=system_table["num_modes"],
             tension_only=system_table["tension_only"],
+            axial_strain=system_table["axial_strain"],
         )
         orbit_table = table["orbit"]
         angles = dict(

@@ -25,10 +25,21 @@ from ...orbit import KeplerOrbit
 from ...system import TetherSystem
 from ..base import AbstractModel, ModelOutputs
 from ..strain import gravity_gradient_strain
-from .equations import closed_form_accelerations
+from .equations import (
+    AXIAL_ITERATIONS,
+    closed_form_accelerations,
+    closed_form_axial_amplitudes,
+)
 from .forces import AbstractGeneralisedForce, ForceContext
-from .lagrangian import Prescribed, lagrangian, local_strain, split_coordinates
-from .quadrature import end_slopes
+from .lagrangian import (
+    Prescribed,
+    elastic_energy,
+    kinematics,
+    lagrangian,
+    local_strain,
+    split_coordinates,
+)
+from .quadrature import axial_quadrature, end_slopes
 
 _STRAIN_NEWTON_STEPS = 8
 _EQUILIBRIUM_NEWTON_STEPS = 12
@@ -133,9 +144,13 @@ class AbstractModalModel(AbstractModel):
         values, _ = self.prescribed(t)
         return lagrangian(self.system, q, qdot, values)
 
-    def generalised_force(self, t, q, qdot) -> Float[Array, " coordinates"]:
-        """Sum of the external generalised forces (zero without forces)."""
-        total = jnp.zeros_like(q)
+    def generalised_force(self, t, q, qdot) -> Float[Array, " loads"]:
+        """Sum of the external generalised forces (zero without forces).
+
+        One entry per coordinate (eq. P1), then, when the system has axial shapes, the
+        loads on them (eq. P22): `system.num_coordinates + system.axial_shapes` entries.
+        """
+        total = jnp.zeros(self.system.num_coordinates + self.system.axial_shapes, q.dtype)
         if self.forces:
             context = self.force_context(t)
             for force in self.forces:
@@ -166,9 +181,48 @@ class AbstractModalModel(AbstractModel):
         _, momentum_drift = jax.jvp(
             lambda q_, v_: momentum(q_, qdot, v_), (q, values), (qdot, rates)
         )
-        force = jax.grad(lagrangian, argnums=1)(system, q, qdot, values)
-        force = force + self.generalised_force(t, q, qdot)
+        # The elastic energy at the quasi-static axial amplitudes C* (eq. P22), held
+        # fixed: the positions stay those of the uniform strain.
+        axial_strain = self.reference_axial_amplitudes(t, q, qdot) if system.axial_shapes else None
+        force = jax.grad(lagrangian, argnums=1)(system, q, qdot, values, axial_strain=axial_strain)
+        force = force + self.generalised_force(t, q, qdot)[: system.num_coordinates]
         return jnp.linalg.solve(mass_matrix, force - momentum_drift)
+
+    def reference_axial_amplitudes(self, t, q, qdot) -> Float[Array, " shapes"]:
+        """$C^*$ of eq. (P22) (m) by automatic differentiation of the extended (P11).
+
+        The Lagrangian with the axial displacement $w = \\sum C_m\\psi_m$ in the
+        positions and in the strain gives the load on each shape at $C = \\dot C = 0$
+        and $\\ddot q = 0$, $\\partial\\mathcal L/\\partial C + Q_C
+        - d/dt(\\partial\\mathcal L/\\partial\\dot C)$; the iteration of eq. (P23) then
+        adds back the elastic part at $C = 0$ and subtracts it at each iterate (the
+        gradient of the elastic energy (P10) in the strain's amplitudes, positions fixed).
+        """
+        values, rates = self.prescribed(t)
+        system = self.system
+        zero = jnp.zeros(system.axial_shapes, q.dtype)
+
+        def extended(q_, axial_, axial_rates_, values_):
+            return lagrangian(system, q_, qdot, values_, axial_, axial_rates_, axial_)
+
+        def axial_momentum(q_, axial_, values_):
+            return jax.grad(extended, argnums=2)(q_, axial_, zero, values_)
+
+        def elastic_load(axial_strain):
+            def energy(amplitudes):
+                kin = kinematics(system, q, qdot, values, axial_strain=amplitudes)
+                return elastic_energy(system, kin, values)
+
+            return jax.grad(energy)(axial_strain)
+
+        _, drift = jax.jvp(axial_momentum, (q, zero, values), (qdot, zero, rates))
+        load = jax.grad(extended, argnums=1)(q, zero, zero, values) - drift
+        load = load + self.generalised_force(t, q, qdot)[system.num_coordinates :]
+        load = load + elastic_load(zero)
+        axial = zero
+        for _ in range(AXIAL_ITERATIONS):
+            axial = axial + values.length / system.axial_stiffness * (load - elastic_load(axial))
+        return axial
 
     def nonlinear_vector_field(self, t, y) -> Float[Array, " state"]:
         """$dy/dt$ of the nonlinear equations (P12) for the scaled state."""
@@ -187,7 +241,7 @@ class AbstractModalModel(AbstractModel):
 
     def outputs(self, t, y) -> ModelOutputs:
         q, qdot = self.unpack(y)
-        tension_a, tension_b = self.end_tensions(t, q)
+        tension_a, tension_b = self.end_tensions(t, q, qdot)
         return ModelOutputs(
             coordinates=q,
             velocities=qdot,
@@ -206,21 +260,33 @@ class AbstractModalModel(AbstractModel):
         value, momentum = jax.value_and_grad(self.lagrangian, argnums=2)(t, q, qdot)
         return qdot @ momentum - value
 
-    def end_tensions(self, t, q) -> tuple[Float[Array, ""], Float[Array, ""]]:
-        """Tension (N) at the Shuttle end and at the subsatellite end, eq. (P14)."""
+    def end_tensions(self, t, q, qdot) -> tuple[Float[Array, ""], Float[Array, ""]]:
+        """Tension (N) at the Shuttle end and at the subsatellite end, eq. (P14).
+
+        With axial shapes the local strain there includes $w'/L$ at the quasi-static
+        amplitudes (eq. P23), which depend on the rates `qdot` as well.
+        """
         system = self.system
         length = self.law(t).length
         _, _, strain, out_modes, in_modes = split_coordinates(q, system.num_modes)
         at_shuttle, at_subsatellite = end_slopes(system.num_modes)
+        shuttle_strain = subsatellite_strain = strain
+        if system.axial_shapes:
+            axial = closed_form_axial_amplitudes(self, t, q, qdot) / length
+            _, _, (shuttle_axial, subsatellite_axial) = axial_quadrature(
+                system.num_modes, system.quadrature_points
+            )
+            shuttle_strain = strain + shuttle_axial @ axial
+            subsatellite_strain = strain + subsatellite_axial @ axial
 
-        def tension(slopes):
+        def tension(slopes, node_strain):
             slope_squared = ((slopes @ out_modes) ** 2 + (slopes @ in_modes) ** 2) / length**2
-            local = local_strain(strain, slope_squared)
+            local = local_strain(node_strain, slope_squared)
             if system.tension_only:
                 local = jnp.maximum(local, 0.0)
             return system.axial_stiffness * local
 
-        return tension(at_shuttle), tension(at_subsatellite)
+        return tension(at_shuttle, shuttle_strain), tension(at_subsatellite, subsatellite_strain)
 
     def static_strain(
         self, t: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLike = 0.0

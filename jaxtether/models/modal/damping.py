@@ -14,7 +14,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ... import _validation
 from .forces import AbstractGeneralisedForce, ForceContext
 from .lagrangian import local_strain, split_coordinates
-from .quadrature import modal_quadrature
+from .quadrature import axial_quadrature, modal_quadrature
 
 
 class MaterialDamping(AbstractGeneralisedForce):
@@ -88,11 +88,14 @@ class MaterialDamping(AbstractGeneralisedForce):
         # and de/dA_n = u S_kn / (r L^2) (B_n with v); the angles do not enter e.
         weighted = weights * material_rate / stretched
         scale = system.axial_stiffness * self.retardation_time
-        return jnp.concatenate(
-            [
-                jnp.zeros(2),
-                (-scale * length * (1.0 + strain) * jnp.sum(weighted))[None],
-                -scale / length * (slopes.T @ (weighted * u)),
-                -scale / length * (slopes.T @ (weighted * v)),
-            ]
-        )
+        parts = [
+            jnp.zeros(2),
+            (-scale * length * (1.0 + strain) * jnp.sum(weighted))[None],
+            -scale / length * (slopes.T @ (weighted * u)),
+            -scale / length * (slopes.T @ (weighted * v)),
+        ]
+        if system.axial_shapes:
+            # On the axial shapes (eq. P22): de/dC_m = (1 + eps) s_m / (r L).
+            axial_strains, _, _ = axial_quadrature(num_modes, system.quadrature_points)
+            parts.append(-scale * (1.0 + strain) * (axial_strains.T @ weighted))
+        return jnp.concatenate(parts)

@@ -21,7 +21,7 @@ from ...constants import EARTH_ROTATION_RATE
 from ...frames import orbital_to_inertial, relative_wind, tether_basis
 from .forces import AbstractGeneralisedForce, ForceContext
 from .lagrangian import Prescribed, kinematics, split_coordinates
-from .quadrature import modal_quadrature
+from .quadrature import axial_quadrature, modal_quadrature
 
 FREE_MOLECULAR_DRAG_COEFFICIENT = 2.2
 """$C_d$ for the tether and a compact body in free-molecular flow (docs/drag.md, table).
@@ -354,7 +354,12 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         strain = length * jnp.sum(along * moved[:, 1])
         out_modes = jnp.sum(shapes * moved[:num_nodes, 0:1], axis=0)
         in_modes = jnp.sum(shapes * moved[:num_nodes, 2:3], axis=0)
-        return jnp.concatenate([angles, strain[None], out_modes, in_modes])
+        parts = [angles, strain[None], out_modes, in_modes]
+        if system.axial_shapes:
+            # The axial shapes move the nodes along j_c by psi_m (eq. P22).
+            _, displacements, _ = axial_quadrature(num_modes, system.quadrature_points)
+            parts.append(jnp.sum(displacements * moved[:num_nodes, 1:2], axis=0))
+        return jnp.concatenate(parts)
 
 
 def _prescribed(context: ForceContext) -> Prescribed:

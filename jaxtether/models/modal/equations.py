@@ -46,11 +46,18 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .lagrangian import split_coordinates
-from .quadrature import modal_quadrature
+from .quadrature import axial_quadrature, modal_quadrature
+
+# Passes of the fixed-point iteration for the quasi-static axial amplitudes (eq. P23).
+# Each contracts the error by about the largest squared slope of the bow (0.1 at the
+# Fig. 2(c) tether's dense lower end); the 100 km static drag equilibrium's end
+# tensions change by 0.9 % from one pass to two, 0.03 % from two to three, and not in
+# the printed digits from three to six (docs/drag.md, section 10).
+AXIAL_ITERATIONS = 3
 
 
 @functools.cache
-def _constants(num_modes: int, num_points: int) -> dict[str, np.ndarray]:
+def _constants(num_modes: int, num_points: int, axial: bool = False) -> dict[str, np.ndarray]:
     """Per-$N$ constant arrays, as NumPy float64 (folded into the compiled program).
 
     The node arrays are augmented by one row for the subsatellite at $\\xi = 1$
@@ -68,6 +75,14 @@ def _constants(num_modes: int, num_points: int) -> dict[str, np.ndarray]:
         # for all projections back onto the modes: one product each way per evaluation.
         modal=np.vstack([shapes_all, slopes_all]),
     )
+    if axial:
+        # The axial shapes s_m (strain) and psi_m (displacement) of eq. (P20), with the
+        # subsatellite's row: s_m(1), psi_m(1) = 0.
+        strains, displacements, ends = axial_quadrature(num_modes, num_points)
+        constants.update(
+            axial_strains=np.vstack([strains, ends[1:]]),
+            axial_displacements=np.vstack([displacements, np.zeros((1, strains.shape[1]))]),
+        )
     if num_modes:
         gram = shapes.T @ (weights[:, None] * shapes)
         moment = shapes.T @ weights
@@ -140,9 +155,24 @@ def closed_form_accelerations(
 
     **Returns:** $\\ddot q$ (per second squared).
     """
+    return _evaluate(model, t, q, qdot, axial_only=False)
+
+
+def closed_form_axial_amplitudes(
+    model, t: ArrayLike, q: Float[Array, " coordinates"], qdot: Float[Array, " coordinates"]
+) -> Float[Array, " shapes"]:
+    """The quasi-static axial amplitudes $C^*$ (m) of eq. (P22), in closed form.
+
+    The same quantity as `AbstractModalModel.reference_axial_amplitudes`; for a system
+    with `axial_shapes` $= K > 0$.
+    """
+    return _evaluate(model, t, q, qdot, axial_only=True)
+
+
+def _evaluate(model, t, q, qdot, axial_only: bool):
     system = model.system
     num_modes = system.num_modes
-    constants = _constants(num_modes, system.quadrature_points)
+    constants = _constants(num_modes, system.quadrature_points, bool(system.axial_shapes))
     xi = constants["nodes"]
     count = xi.shape[0]
     values, rates = model.prescribed(t)
@@ -245,12 +275,40 @@ def closed_form_accelerations(
 
     # -- elastic energy (eq. P10) ---------------------------------------------------
     slope_squared = (u_slope**2 + v_slope**2) / length**2
-    stretched = jnp.sqrt(stretch**2 + slope_squared)
-    local = (2.0 * strain + strain**2 + slope_squared) / (stretched + 1.0)
-    if system.tension_only:
-        local = jnp.maximum(local, 0.0)
-    # EA L w e de/dq: de/d(epsilon) = (1 + epsilon) / sqrt(.), de/d(u_y^2) = 1 / (2 sqrt(.)).
-    tension = system.axial_stiffness * constants["weights"] * local / stretched
+    wi, wj, wk = weighted
+    di, dj = drive[0], drive[1]
+    external = model.generalised_force(t, q, qdot)
+
+    def elastic(node_strain):
+        """Weighted tension EA w e / (1 + e) at the nodes for the stretch 1 + node_strain."""
+        node_stretch = 1.0 + node_strain
+        stretched = jnp.sqrt(node_stretch**2 + slope_squared)
+        local = (2.0 * node_strain + node_strain**2 + slope_squared) / (stretched + 1.0)
+        if system.tension_only:
+            local = jnp.maximum(local, 0.0)
+        # EA L w e de/dq: de/d(epsilon) = (1 + epsilon) / sqrt(.), de/d(u_y^2) = 1 / (2 sqrt(.)).
+        return node_stretch, system.axial_stiffness * constants["weights"] * local / stretched
+
+    node_stretch, tension = elastic(strain)
+    if system.axial_shapes:
+        # Quasi-static axial amplitudes C* (eq. P22): the loads on the shapes psi_m
+        # (the rows of the strain with xi L -> psi_m and L -> s_m, eq. P12), with the
+        # positions of the uniform strain, balance the elastic load; solved by the
+        # fixed-point iteration of eq. (P23) with the straight tether's stiffness EA / L
+        # (orthonormal shapes), which contracts by about the squared slope per pass.
+        axial_load = (
+            constants["axial_displacements"].T
+            @ (roll_rate * wi + spin * cos_roll * wk - dj - pull[1])
+            + constants["axial_strains"].T @ (flow * wj)
+            + external[3 + 2 * num_modes :]
+        )
+        axial = jnp.zeros_like(axial_load)
+        for _ in range(AXIAL_ITERATIONS):
+            residual = axial_load - constants["axial_strains"].T @ (node_stretch * tension)
+            axial = axial + (length / system.axial_stiffness) * residual
+            node_stretch, tension = elastic(strain + (constants["axial_strains"] @ axial) / length)
+        if axial_only:
+            return axial
 
     # -- generalised forces on pitch, roll, strain (eq. P12), node by node -------------
     # Each row: dT/dq - d/dt(dT/dqdot) - dU_g/dq - dU_e/dq, with dW/d(alpha) = 0,
@@ -258,8 +316,6 @@ def closed_form_accelerations(
     # 0, spin cos) + (0, L_dot, 0); J's columns (a, (s, -u, 0), (0, xi L, 0)) and their
     # rates (a_dot, (s_dot, -u_dot, 0), (0, xi L_dot, 0)).
     xi_length = xi * length
-    wi, wj, wk = weighted
-    di, dj = drive[0], drive[1]
     rows = jnp.stack(
         [
             -jnp.sum(drive * arm + weighted * arm_rate, axis=0),
@@ -268,10 +324,9 @@ def closed_form_accelerations(
             - (wi * along_rate - wj * u_rate),
             xi_length * (spin * cos_roll * wk + roll_rate * wi - dj - pull[1])
             + (length_rate * (1.0 - xi)) * wj
-            - length * stretch * tension,
+            - length * node_stretch * tension,
         ]
     )
-    external = model.generalised_force(t, q, qdot)
     force_rigid = (
         jnp.sum(rows, axis=1)
         + jnp.stack([-gravity_pitch, -gravity_roll, jnp.zeros_like(gravity_roll)])
@@ -320,7 +375,9 @@ def closed_form_accelerations(
     )
     on_modes = constants["modal"].T @ operand  # (modes, 8)
     # (mode, plane A/B, [force, M_rigid columns]), external forces added to the force.
-    external_modes = jnp.stack([external[3 : 3 + num_modes], external[3 + num_modes :]], 1)
+    external_modes = jnp.stack(
+        [external[3 : 3 + num_modes], external[3 + num_modes : 3 + 2 * num_modes]], 1
+    )
     rhs_modes = on_modes.reshape(num_modes, 2, 4) + external_modes[:, :, None] * np.eye(4)[0]
 
     # -- eliminate the modes: M_AA^{-1} = M_BB^{-1} by Sherman-Morrison ---------------

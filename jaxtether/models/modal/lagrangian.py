@@ -11,7 +11,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ...system import TetherSystem
-from .quadrature import modal_quadrature
+from .quadrature import axial_quadrature, modal_quadrature
 
 
 class Prescribed(eqx.Module):
@@ -78,8 +78,24 @@ class TetherKinematics(eqx.Module):
     strain_local: Float[Array, " nodes"]
 
 
-def kinematics(system: TetherSystem, q, qdot, prescribed: Prescribed) -> TetherKinematics:
-    """Evaluate eqs. (P4)-(P7) of `docs/physics.md`."""
+def kinematics(
+    system: TetherSystem,
+    q,
+    qdot,
+    prescribed: Prescribed,
+    axial=None,
+    axial_rates=None,
+    axial_strain=None,
+) -> TetherKinematics:
+    """Evaluate eqs. (P4)-(P7) of `docs/physics.md`.
+
+    `axial`, `axial_rates` (m, m/s): amplitudes $C_m$ of the axial displacement
+    $w = \\sum_m C_m \\psi_m(\\xi)$ and their rates (eq. P20), which move the nodes
+    along $j_c$; `axial_strain` (m): the amplitudes that enter the local strain (eq.
+    P21). `None` is zero. The model's own equations use $C = 0$ in the positions and the
+    quasi-static $C^*$ in the strain (eq. P22); the reference differentiates through
+    both at $C = 0$ to obtain the loads on the shapes.
+    """
     num_modes = system.num_modes
     nodes, weights, shapes, slopes = modal_quadrature(num_modes, system.quadrature_points)
     pitch, roll, strain, out_modes, in_modes = split_coordinates(q, num_modes)
@@ -98,6 +114,13 @@ def kinematics(system: TetherSystem, q, qdot, prescribed: Prescribed) -> TetherK
     in_slope = slopes @ in_modes
 
     along = nodes * length * (1.0 + strain)
+    # The axial displacement w (eq. P20) and its xi-slope; w vanishes at both ends.
+    if axial is not None or axial_strain is not None:
+        axial_strains, axial_shapes, _ = axial_quadrature(num_modes, system.quadrature_points)
+    axial_slope = 0.0
+    if axial is not None:
+        along = along + axial_shapes @ axial
+        axial_slope = axial_strains @ axial
     positions = jnp.stack([out_deflection, along, in_deflection], axis=-1)
 
     # Material points move out along the tether: xi_dot = (1 - xi) L_dot / L, eq. (P5).
@@ -113,6 +136,10 @@ def kinematics(system: TetherSystem, q, qdot, prescribed: Prescribed) -> TetherK
         - out_deflection * roll_rate
         - in_deflection * cos_roll * pitch_rate
     )
+    if axial is not None:
+        velocity_j = velocity_j + flow * axial_slope
+    if axial_rates is not None:
+        velocity_j = velocity_j + axial_shapes @ axial_rates
     velocity_k = (
         along * cos_roll * pitch_rate
         - out_deflection * sin_roll * pitch_rate
@@ -149,6 +176,10 @@ def kinematics(system: TetherSystem, q, qdot, prescribed: Prescribed) -> TetherK
 
     local_vertical = jnp.stack([sin_roll * cos_pitch, -cos_roll * cos_pitch, sin_pitch])
     slope_squared = (out_slope**2 + in_slope**2) / length**2
+    # The local stretch 1 + epsilon + w'/L (eq. P21).
+    node_strain = strain * jnp.ones_like(nodes)
+    if axial_strain is not None:
+        node_strain = node_strain + (axial_strains @ axial_strain) / length
     return TetherKinematics(
         node_positions=positions + attachment,
         node_velocities=node_velocities,
@@ -158,7 +189,7 @@ def kinematics(system: TetherSystem, q, qdot, prescribed: Prescribed) -> TetherK
         attachment_position=attachment,
         attachment_mass=system.shuttle_mass - system.line_density * length,
         local_vertical=local_vertical,
-        strain_local=local_strain(strain, slope_squared),
+        strain_local=local_strain(node_strain, slope_squared),
     )
 
 
@@ -216,9 +247,17 @@ def elastic_energy(
     return 0.5 * system.axial_stiffness * prescribed.length * (weights @ strain**2)
 
 
-def lagrangian(system: TetherSystem, q, qdot, prescribed: Prescribed) -> Float[Array, ""]:
-    """$\\mathcal{L} = T - U_g - U_e$, eq. (P11) (J)."""
-    kin = kinematics(system, q, qdot, prescribed)
+def lagrangian(
+    system: TetherSystem,
+    q,
+    qdot,
+    prescribed: Prescribed,
+    axial=None,
+    axial_rates=None,
+    axial_strain=None,
+) -> Float[Array, ""]:
+    """$\\mathcal{L} = T - U_g - U_e$, eq. (P11) (J); the axial arguments as in `kinematics`."""
+    kin = kinematics(system, q, qdot, prescribed, axial, axial_rates, axial_strain)
     return (
         kinetic_energy(system, kin)
         - gravitational_energy(system, kin, prescribed)
