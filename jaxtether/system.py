@@ -38,9 +38,10 @@ class TetherSystem(eqx.Module):
     - `quadrature_points`: Gauss-Legendre nodes along the tether (static); `None`
       picks $\\max(24, 6N + 8)$, which integrates the modal products to round-off
       (checked in `tests/test_modal_model.py`).
-    - `axial_strain`: `"uniform"` (the default: the paper's single uniform strain) or
-      `"quasi-static"`: a non-uniform strain along the tether whose variation balances
-      the instantaneous axial loads (static; `docs/physics.md`, eqs. P20-P23).
+    - `axial_strain`: `"quasi-static"` (the default): a strain that varies along the
+      tether, its variation balancing the instantaneous axial loads (static;
+      `docs/physics.md`, eqs. P20-P23); or `"uniform"`: the paper's single strain, one
+      tension along the whole tether (`shuttle_subsatellite`, the paper's case, uses it).
     """
 
     shuttle_mass: Float[Array, ""]
@@ -65,7 +66,7 @@ class TetherSystem(eqx.Module):
         num_modes: int = 4,
         tension_only: bool = False,
         quadrature_points: int | None = None,
-        axial_strain: str = "uniform",
+        axial_strain: str = "quasi-static",
     ):
         self.shuttle_mass = jnp.asarray(shuttle_mass, dtype=float)
         self.subsatellite_mass = jnp.asarray(subsatellite_mass, dtype=float)
@@ -143,7 +144,8 @@ class TetherSystem(eqx.Module):
         $EA = 5 \\times 10^4$ N. The paper gives no diameter or frontal area: the
         diameter is that of a solid Kevlar 49 line of the same line density
         (1.15 mm) and the subsatellite a 1 m sphere (0.785 m^2). `docs/physics.md`
-        lists the sources.
+        lists the sources. The strain is the paper's single uniform one unless
+        `axial_strain="quasi-static"` is passed.
         """
         line_density = 1.5e-3
         parameters: dict[str, Any] = dict(
@@ -154,6 +156,7 @@ class TetherSystem(eqx.Module):
             tether_diameter=float(np.sqrt(4.0 * line_density / (np.pi * _KEVLAR_DENSITY))),
             subsatellite_drag_area=float(np.pi * 0.5**2),
             num_modes=num_modes,
+            axial_strain="uniform",
         )
         parameters.update(overrides)
         return cls(**parameters)

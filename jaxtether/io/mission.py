@@ -125,11 +125,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "tension_only": Key(bool, default=False),
         "axial_strain": Key(
             str,
-            default="uniform",
+            default="quasi-static",
             check=lambda s: s in ("uniform", "quasi-static"),
             allowed="'uniform' or 'quasi-static'",
-            doc="the paper's single uniform strain, or one that varies along the tether"
-            " with the loads (docs/physics.md, eqs. P20-P23)",
+            doc="one that varies along the tether with the loads (docs/physics.md, eqs."
+            " P20-P23), or the paper's single uniform strain",
         ),
         "damping_time_s": Key(
             NUMBER,
