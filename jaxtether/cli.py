@@ -37,7 +37,7 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
     span = f"{options['orbits']:g} orbits" if "orbits" in options else f"{options['duration']:g} s"
     print(
         f"{title}: simulating {span}, N = {mission.system.num_modes} modes per plane, "
-        f"{mission.simulation['equations']} equations ...",
+        f"{mission.system.axial_strain} strain, {mission.simulation['equations']} equations ...",
         flush=True,
     )
     start = time.perf_counter()
@@ -104,6 +104,7 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
         "final_length_m": float(result.length[-1]),
         "atmosphere": atmosphere,
         "num_modes": mission.system.num_modes,
+        "axial_strain": mission.system.axial_strain,
         "equations": mission.simulation["equations"],
         "num_saves": int(mission.simulation["num_saves"]),
         "duration_s": float(result.time[-1]),
