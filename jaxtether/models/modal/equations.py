@@ -30,6 +30,9 @@ $D_k = W_k - \\Pi / m$, the kinetic energy (P8) gives
 
 The potentials (P9), (P10) are differentiated in closed form the same way; their values
 are those of `lagrangian.py` exactly (same inverse-square remainder, same local strain).
+With the quasi-static strain (P20-P23) the local stretch of (P10) takes the axial
+shapes' amplitudes $C^*$, found first from the loads on the shapes (the strain's row
+with $\\xi L \\to \\psi_m$) by a fixed number of passes.
 
 **The solve.** The modal blocks of $M$ are constant matrices times $\\rho_c L$:
 $M_{AA} = M_{BB} = \\rho_c L (G - (\\rho_c L / m) g g^T)$ with the quadrature Gram matrix
@@ -52,7 +55,7 @@ from .quadrature import axial_quadrature, modal_quadrature
 # Each contracts the error by about the largest squared slope of the bow (0.1 at the
 # Fig. 2(c) tether's dense lower end); the 100 km static drag equilibrium's end
 # tensions change by 0.9 % from one pass to two, 0.03 % from two to three, and not in
-# the printed digits from three to six (docs/drag.md, section 10).
+# the printed digits from three to six (docs/physics.md, eq. P23).
 AXIAL_ITERATIONS = 3
 
 
@@ -164,8 +167,13 @@ def closed_form_axial_amplitudes(
     """The quasi-static axial amplitudes $C^*$ (m) of eq. (P22), in closed form.
 
     The same quantity as `AbstractModalModel.reference_axial_amplitudes`; for a system
-    with `axial_shapes` $= K > 0$.
+    with `axial_strain = "quasi-static"` (`axial_shapes` $= K > 0$).
     """
+    if not model.system.axial_shapes:
+        raise ValueError(
+            "closed_form_axial_amplitudes: the system has the uniform strain (no axial"
+            " shapes); build it with axial_strain='quasi-static'."
+        )
     return _evaluate(model, t, q, qdot, axial_only=True)
 
 
