@@ -1,18 +1,19 @@
 """The uniform and the quasi-static axial strain against the bead chain (issue 15).
 
 For the paper's Fig. 2(a) (no drag), Fig. 2(c) (drag, equatorial) and Fig. 3 (drag,
-polar) missions as shipped (`jaxtether/missions/*.toml`), this runs the modal model at
-N = 4 with `axial_strain = "uniform"` (the paper's single strain) and
-`"quasi-static"` (docs/physics.md, eqs. P20-P23), and the lumped chain
+polar) missions as shipped (`jaxtether/missions/*.toml`), and the Fig. 4 retrieval
+without its drag (`fig4_no_drag`, compared up to 4.5 orbits, before it tumbles), this
+runs the modal model at N = 4 with `axial_strain = "uniform"` (the paper's single
+strain) and `"quasi-static"` (docs/physics.md, eqs. P20-P23), and the lumped chain
 (`jaxtether.models.lumped`) at bead spacings of 5 and 2.5 km, and prints one Markdown
-table: the peak |B1|, |B2| (Fig. 3: |A1|, |A2|), the peak Shuttle-end tension, each
+table: the peak |B1|, |B2| (Figs. 3, 4: |A1|, |A2|), the peak Shuttle-end tension, each
 with its difference from the finest chain, and the largest pitch difference from it
 over the run. Run:
 
-    python experiments/axial_strain_crosscheck.py [--cases fig2a,fig2c,fig3] [--quick]
+    python experiments/axial_strain_crosscheck.py [--cases fig2a,fig2c,fig3,fig4_no_drag] [--quick]
     python experiments/axial_strain_crosscheck.py --convergence
 
-(about 6 minutes on two cores, mostly the 2.5 km chains; --quick: the 5 km chain only.)
+(about 9 minutes on two cores, mostly the 2.5 km chains; --quick: the 5 km chain only.)
 docs/validation.md quotes the table. `--convergence` prints instead the Fig. 2(c)
 mission's peak |B1|, |B2| over t <= 30 605 s, its pitch there and the peak Shuttle-end
 tension at N = 4, 8, 16 under both strains (about 3 minutes; docs/drag.md, section 9).
@@ -31,6 +32,10 @@ from jaxtether.models.lumped import simulate_lumped
 from jaxtether.system import TetherSystem
 
 MISSIONS = pathlib.Path(__file__).resolve().parent.parent / "jaxtether" / "missions"
+# Without drag the Fig. 4 retrieval tumbles after about five orbits (docs/validation.md,
+# (d)): compared up to 4.5 orbits. (With the mission's drag the chain run stops at its
+# start on a point below the ellipsoid; not traced.)
+UNTIL_ORBITS = {"fig4_no_drag": 4.5}
 
 
 def _modal(mission, axial_strain):
@@ -108,7 +113,7 @@ def convergence():
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", default="fig2a,fig2c,fig3")
+    parser.add_argument("--cases", default="fig2a,fig2c,fig3,fig4_no_drag")
     parser.add_argument("--quick", action="store_true", help="the 5 km chain only")
     parser.add_argument("--convergence", action="store_true", help="Fig. 2(c) against N")
     options = parser.parse_args()
@@ -123,8 +128,11 @@ def main():
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for case in options.cases.split(","):
-        mission = load_mission(MISSIONS / f"{case}.toml")
+        mission = load_mission(MISSIONS / f"{case.removesuffix('_no_drag')}.toml")
+        if case.endswith("_no_drag"):
+            mission = dataclasses.replace(mission, forces=())
         out_of_plane = mission.table["output"].get("plane") == "out"
+        until = UNTIL_ORBITS.get(case, np.inf)
         runs = {}
         for segment in segments:
             start = time.perf_counter()
@@ -140,19 +148,26 @@ def main():
             )
         reference, _ = runs[f"chain l = {segments[-1] / 1e3:g} km"]
 
-        def modes(result):
-            amplitudes = result.out_of_plane if out_of_plane else result.in_plane
-            return np.asarray(amplitudes[:, 0]), np.asarray(amplitudes[:, 1])
+        def series(result):
+            """Time (s), modes 1 and 2 (m), Shuttle-end tension (N), pitch (deg)."""
+            keep = np.asarray(result.orbits) <= until
+            amplitudes = np.asarray(result.out_of_plane if out_of_plane else result.in_plane)
+            return (
+                np.asarray(result.time)[keep],
+                [amplitudes[keep, 0], amplitudes[keep, 1]],
+                np.asarray(result.tension_shuttle)[keep],
+                np.rad2deg(np.asarray(result.pitch))[keep],
+            )
 
-        reference_modes = [_peak(m) for m in modes(reference)]
-        reference_tension = _peak(reference.tension_shuttle)
-        reference_pitch = np.rad2deg(np.asarray(reference.pitch))
+        reference_time, reference_modes, reference_tension, reference_pitch = series(reference)
+        reference_modes = [_peak(m) for m in reference_modes]
+        reference_tension = _peak(reference_tension)
         for name, (result, wall) in runs.items():
-            peaks = [_peak(m) for m in modes(result)]
-            tension = _peak(result.tension_shuttle)
-            pitch = np.rad2deg(np.asarray(result.pitch))
+            time_s, modes, tension, pitch = series(result)
+            peaks = [_peak(m) for m in modes]
+            tension = _peak(tension)
             pitch_difference = float(
-                np.max(np.abs(pitch - np.interp(result.time, reference.time, reference_pitch)))
+                np.max(np.abs(pitch - np.interp(time_s, reference_time, reference_pitch)))
             )
             relative = [100 * (p / r - 1) for p, r in zip(peaks, reference_modes)]
             print(
