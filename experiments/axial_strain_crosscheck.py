@@ -33,8 +33,8 @@ from jaxtether.system import TetherSystem
 
 MISSIONS = pathlib.Path(__file__).resolve().parent.parent / "jaxtether" / "missions"
 # Without drag the Fig. 4 retrieval tumbles after about five orbits (docs/validation.md,
-# (d)): compared up to 4.5 orbits. (With the mission's drag the chain run stops at its
-# start on a point below the ellipsoid; not traced.)
+# (d)): compared up to 4.5 orbits. (With the mission's drag the 5 km chain stops before
+# 2 orbits with a point below the ellipsoid; not traced.)
 UNTIL_ORBITS = {"fig4_no_drag": 4.5}
 
 
