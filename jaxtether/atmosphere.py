@@ -7,25 +7,20 @@ geodetic altitude only, so the air's co-rotation with the Earth (rate $\\sigma$)
 no density contour and enters only the relative wind (`jaxtether.models.modal.drag`).
 Time is part of the interface for models that need it (none here do).
 
-Altitude is measured above the WGS-84 ellipsoid (`jaxtether.constants`), by the
-iteration of `geodetic_altitude` (docs/drag.md, eq. D2), exact to well below a metre.
+Altitude is measured above the WGS-84 ellipsoid (`jaxtether.constants`), by Bowring's
+closed form in `geodetic_altitude` (docs/drag.md, eq. D2), exact to the round-off of
+the coordinates.
 """
 
 import abc
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from . import _validation
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING
-
-# Fixed-point iterations for the geodetic latitude (eq. D2). Each one shrinks the
-# latitude error by about e^2 h / (N + h) ~ 7e-3; five take a 1 rad start error below
-# 1e-10 rad (< 1 mm), and from the geocentric start the error is ~ f = 3e-3 rad.
-_GEODETIC_ITERATIONS = 5
 
 
 def geodetic_altitude(
@@ -43,33 +38,33 @@ def geodetic_altitude(
 
     **Returns:** the geodetic altitude $h$ (m); negative inside the ellipsoid.
 
-    With $p = \\sqrt{x^2 + y^2}$, $e^2 = f(2 - f)$ and
-    $N(\\phi) = a / \\sqrt{1 - e^2 \\sin^2\\phi}$ the latitude is iterated as
-    $\\phi \\leftarrow \\operatorname{atan2}(z, p\\,[1 - e^2 N / (N + h)])$ and the
-    height is then $h = p\\cos\\phi + z\\sin\\phi - a\\sqrt{1 - e^2\\sin^2\\phi}$, a form
-    that stays regular over the poles. Differentiable; the iteration count is fixed.
+    With $p = \\sqrt{x^2 + y^2}$, $b = a(1 - f)$, $e^2 = f(2 - f)$ and
+    $e'^2 = e^2 / (1 - f)^2$, Bowring's latitude (eq. D2a) is
+    $\\tan\\phi = (z + e'^2 b \\sin^3\\beta) / (p - e^2 a \\cos^3\\beta)$ with the
+    parametric latitude $\\tan\\beta = a z / (b p)$, and the height is then
+    $h = p\\cos\\phi + z\\sin\\phi - a\\sqrt{1 - e^2\\sin^2\\phi}$ (D2b), a form that
+    stays regular over the poles and is stationary in $\\phi$, so that the latitude's
+    error enters $h$ squared. The sines and cosines are ratios of the two right-hand
+    sides to their norm: three square roots, no trigonometric function, no iteration.
     """
     position = jnp.asarray(position, dtype=float)
     a = jnp.asarray(equatorial_radius, dtype=float)
     f = jnp.asarray(flattening, dtype=float)
     e2 = f * (2.0 - f)
+    b = a * (1.0 - f)
     x, y, z = position[..., 0], position[..., 1], position[..., 2]
     # A 1e-30 m^2 floor keeps the gradient of p finite on the spin axis (p = 0).
     p = jnp.sqrt(x**2 + y**2 + 1e-30)
-
-    def height(latitude):
-        s = jnp.sin(latitude)
-        return p * jnp.cos(latitude) + z * s - a * jnp.sqrt(1.0 - e2 * s**2)
-
-    def step(_, latitude):
-        s = jnp.sin(latitude)
-        normal_radius = a / jnp.sqrt(1.0 - e2 * s**2)
-        h = height(latitude)
-        return jnp.arctan2(z, p * (1.0 - e2 * normal_radius / (normal_radius + h)))
-
-    latitude = jnp.arctan2(z, p * (1.0 - e2))
-    latitude = jax.lax.fori_loop(0, _GEODETIC_ITERATIONS, step, latitude)
-    return height(latitude)
+    # The parametric latitude beta, from the direction (b p, a z).
+    reduced_p, reduced_z = b * p, a * z
+    reduced = jnp.sqrt(reduced_p**2 + reduced_z**2)
+    cos_beta, sin_beta = reduced_p / reduced, reduced_z / reduced
+    # Bowring's latitude phi, from the direction (p - e^2 a cos^3, z + e'^2 b sin^3).
+    along_axis = z + (e2 / (1.0 - f) ** 2) * b * sin_beta**3
+    along_equator = p - e2 * a * cos_beta**3
+    norm = jnp.sqrt(along_equator**2 + along_axis**2)
+    sin_latitude, cos_latitude = along_axis / norm, along_equator / norm
+    return p * cos_latitude + z * sin_latitude - a * jnp.sqrt(1.0 - e2 * sin_latitude**2)
 
 
 def _checked_altitude(altitude):
@@ -267,8 +262,11 @@ class PiecewiseExponentialAtmosphere(AbstractAtmosphere):
 
     def density_at_altitude(self, altitude, t=0.0):
         altitude = _checked_altitude(altitude)
+        # "compare_all": one fused comparison against the band bases (28 in the standard
+        # table), where the default binary search is a loop of dependent steps; 0.5
+        # against 1.7 us for the 34 points of an N = 4 tether (docs/benchmarks.md, "Drag").
         band = jnp.clip(
-            jnp.searchsorted(self.base_altitudes, altitude, side="right") - 1,
+            jnp.searchsorted(self.base_altitudes, altitude, side="right", method="compare_all") - 1,
             0,
             self.base_altitudes.shape[0] - 1,
         )

@@ -42,9 +42,10 @@ def test_geodetic_altitude_inverts_the_closed_form():
     longitude = rng.uniform(-np.pi, np.pi, 200)
     altitude = rng.uniform(0.0, 1.0e6, 200)
     recovered = geodetic_altitude(_surface_point_plus_normal(latitude, longitude, altitude))
-    # The issue asks for 100 m at LEO; the iteration converges to round-off of the
-    # 7e6 m coordinates (~1e-9 m); 1e-6 m leaves margin and is 1e8 times tighter.
-    np.testing.assert_allclose(np.asarray(recovered), altitude, rtol=0, atol=1e-6)
+    # The issue asks for 100 m at LEO; Bowring's closed form reaches the round-off of
+    # the 7e6 m coordinates (4e-9 m measured; docs/drag.md, eq. D2): 2e-8 m is five
+    # times that, and a latitude error of 1e-7 rad would already exceed it.
+    np.testing.assert_allclose(np.asarray(recovered), altitude, rtol=0, atol=2e-8)
 
 
 def test_oblateness_raises_polar_altitude_by_a_minus_b():

@@ -107,14 +107,24 @@ def test_matches_reference_with_slack_nodes():
     _assert_matches(model, t, q, qdot, "tension_only, partly slack")
 
 
-def test_matches_reference_with_drag():
-    # External generalised forces enter both routes through model.generalised_force.
-    drag = jt.AerodynamicDrag(jt.PiecewiseExponentialAtmosphere.standard())
-    model = _model(1, forces=(drag,))
-    q, qdot = _random_state(1, seed=5)
-    force = model.generalised_force(3000.0, q, qdot)
-    assert float(jnp.max(jnp.abs(force))) > 0.0
-    _assert_matches(model, 3000.0, q, qdot, "aerodynamic drag")
+@pytest.mark.parametrize("num_modes", [1, 4])
+def test_matches_reference_with_drag(num_modes):
+    # External generalised forces enter both routes through model.generalised_force, but
+    # the closed form hands the drag the positions and velocities it found itself
+    # (forces.PointKinematics) while the reference lets the drag evaluate its own
+    # kinematics (lagrangian.kinematics): this checks the two agree. The air is made 1e6
+    # times denser, so that the drag moves q_ddot by a large fraction (asserted) and an
+    # error in the shared kinematics could not hide below the tolerance.
+    drag = jt.AerodynamicDrag(
+        jt.ScaledAtmosphere(jt.PiecewiseExponentialAtmosphere.standard(), 1e6)
+    )
+    model = _model(num_modes, forces=(drag,))
+    q, qdot = _random_state(num_modes, seed=5)
+    t = jnp.asarray(3000.0)
+    undragged = _fast(_model(num_modes), t, q, qdot)
+    dragged = _fast(model, t, q, qdot)
+    assert _relative_error(model, dragged, undragged) > 0.1, "the drag should matter here"
+    _assert_matches(model, t, q, qdot, "aerodynamic drag")
 
 
 def test_quadrature_points_override():

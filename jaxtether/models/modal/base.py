@@ -30,7 +30,7 @@ from .equations import (
     closed_form_accelerations,
     closed_form_axial_amplitudes,
 )
-from .forces import AbstractGeneralisedForce, ForceContext
+from .forces import AbstractGeneralisedForce, ForceContext, PointKinematics
 from .lagrangian import (
     Prescribed,
     elastic_energy,
@@ -113,13 +113,14 @@ class AbstractModalModel(AbstractModel):
         )
         return values, rates
 
-    def force_context(self, t) -> ForceContext:
+    def force_context(self, t, points: PointKinematics | None = None) -> ForceContext:
         return ForceContext(
             system=self.system,
             orbit=self.orbit.state(t),
             length=self.law(t),
             inclination=self.orbit.inclination,
             argument_of_perigee=self.orbit.argument_of_perigee,
+            points=points,
         )
 
     # -- state packing ------------------------------------------------------------
@@ -144,15 +145,18 @@ class AbstractModalModel(AbstractModel):
         values, _ = self.prescribed(t)
         return lagrangian(self.system, q, qdot, values)
 
-    def generalised_force(self, t, q, qdot) -> Float[Array, " loads"]:
+    def generalised_force(
+        self, t, q, qdot, points: PointKinematics | None = None
+    ) -> Float[Array, " loads"]:
         """Sum of the external generalised forces (zero without forces).
 
         One entry per coordinate (eq. P1), then, when the system has axial shapes, the
         loads on them (eq. P22): `system.num_coordinates + system.axial_shapes` entries.
+        `points`: the `PointKinematics` at `(q, qdot)`, if the caller has them.
         """
         total = jnp.zeros(self.system.num_coordinates + self.system.axial_shapes, q.dtype)
         if self.forces:
-            context = self.force_context(t)
+            context = self.force_context(t, points)
             for force in self.forces:
                 total = total + force(t, q, qdot, context)
         return total

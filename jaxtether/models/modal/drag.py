@@ -18,7 +18,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ... import _validation
 from ...atmosphere import AbstractAtmosphere
 from ...constants import EARTH_ROTATION_RATE
-from ...frames import orbital_to_inertial, relative_wind, tether_basis
+from ...frames import earth_axis, orbital_to_inertial, tether_basis
 from .forces import AbstractGeneralisedForce, ForceContext
 from .lagrangian import Prescribed, kinematics, split_coordinates
 from .quadrature import axial_quadrature, modal_quadrature
@@ -183,77 +183,73 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         # Virtual displacements at fixed t (fixed L) and fixed material coordinate xi,
         # in the q-independent orbital frame (eq. D10).
         jacobians = jax.jacfwd(points)(q)
-        positions, winds, densities, forces, _ = self._point_loads(t, q, qdot, context)
+        stacked, winds, densities, forces, basis = self._point_loads(t, q, qdot, context)
         return DragLoads(
-            positions=positions,
+            positions=_rows_times(stacked, basis),
             jacobians=jacobians,
-            winds=winds,
+            winds=_rows_times(winds, basis),
             densities=densities,
-            forces=forces,
+            forces=_rows_times(forces, basis),
         )
 
     def _point_loads(self, t, q, qdot, context):
-        """Positions, winds, densities and forces (orbital components), eqs. (D6)-(D9),
-        and the tether-basis positions relative to S with the basis."""
+        """Positions relative to S, winds, densities and forces, eqs. (D6)-(D9), in
+        tether-basis components, and the basis.
+
+        Every vector stays in the tether basis $(i_c, j_c, k_c)$, in which the
+        kinematics (eq. P4-P6) and the tangents come: the few orbital-frame vectors
+        (the centre of mass's velocity, the local vertical, the Earth's axis) are turned
+        into it once, instead of every point into the orbital frame. The basis is a
+        rotation (orthonormal, determinant +1), so it commutes with the cross product
+        of the air's rotation, and a row `v` of tether components has orbital
+        components `v @ basis`.
+        """
         system = context.system
-        kin = kinematics(system, q, qdot, _prescribed(context))
         basis = tether_basis(q[0], q[1])
-        stacked = _stacked_positions(kin)
-        positions = _to_orbital(stacked, basis)
+        if context.points is None:
+            stacked, point_velocities = _point_kinematics(system, q, qdot, context)
+        else:  # as the closed-form equations of motion found them
+            stacked, point_velocities = context.points.positions, context.points.velocities
 
-        # `kinematics` gives inertial velocities relative to the attachment point A
-        # (its positions before the centre-of-mass shift are measured from A). The
-        # velocity of A relative to S is -P/m with P the momentum relative to A, since
-        # S does not move relative to itself (eq. 1a differentiated; docs/drag.md D6).
-        momentum = (
-            jnp.sum(kin.node_masses[:, None] * kin.node_velocities, axis=0)
-            + system.subsatellite_mass * kin.subsatellite_velocity
-        )
-        attachment_velocity = -momentum / system.total_mass
-        point_velocities = _to_orbital(
-            jnp.concatenate(
-                [
-                    kin.node_velocities,
-                    kin.subsatellite_velocity[None],
-                    jnp.zeros((1, 3)),
-                ]
-            )
-            + attachment_velocity,
-            basis,
-        )
-
+        # The relative wind (eqs. D6-D7, `frames.relative_wind`) with the orbital-frame
+        # vectors in tether components, `basis @ v`.
         orbit = context.orbit
-        winds = relative_wind(
-            orbit,
-            context.inclination,
-            context.argument_of_perigee,
-            positions,
-            point_velocities,
-            self.rotation_rate,
-            centre_of_mass_only=self.wind == "centre_of_mass",
+        zero = jnp.zeros_like(orbit.radius)
+        psi = orbit.true_anomaly + context.argument_of_perigee
+        centre_velocity = basis @ jnp.stack(
+            [zero, orbit.radius_rate, orbit.radius * orbit.anomaly_rate]
         )
-        rotation = orbital_to_inertial(
-            orbit.true_anomaly + context.argument_of_perigee, context.inclination
-        )
-        absolute = _to_orbital(positions + jnp.stack([0.0, 1.0, 0.0]) * orbit.radius, rotation.T)
+        centre_position = basis[:, 1] * orbit.radius  # R0 y0
+        axis = basis @ earth_axis(psi, context.inclination)
+        if self.wind == "centre_of_mass":
+            wind = centre_velocity - self.rotation_rate * jnp.cross(axis, centre_position)
+            winds = jnp.broadcast_to(wind, point_velocities.shape)  # eq. (7a)
+        else:
+            winds = (
+                centre_velocity
+                + point_velocities
+                - self.rotation_rate * jnp.cross(axis, centre_position + stacked)
+            )
+
+        # Earth-centred inertial positions for the density: R0 y0 + R, with the
+        # tether-to-inertial rotation composed once (frames.orbital_to_inertial).
+        rotation = orbital_to_inertial(psi, context.inclination)
+        absolute = _rows_times(stacked, basis @ rotation.T) + orbit.radius * rotation[:, 1]
         densities = self.atmosphere.density(absolute, t)
 
-        # Tether: the local tangent dR/dxi of the deformed line (eq. D8), in orbital
-        # components; |dR/dxi| dxi is the deformed element length ds.
+        # Tether: the local tangent dR/dxi of the deformed line (eq. D8),
+        # (u_xi, L (1 + epsilon), v_xi); |dR/dxi| dxi is the deformed element length ds.
         num_modes = system.num_modes
         _, weights, _, slopes = modal_quadrature(num_modes, system.quadrature_points)
         _, _, strain, out_modes, in_modes = split_coordinates(q, num_modes)
         along = context.length.length * (1.0 + strain) * jnp.ones(weights.shape)
-        tangents = _to_orbital(
-            jnp.stack(
-                [
-                    jnp.sum(slopes * out_modes, axis=-1),
-                    along,
-                    jnp.sum(slopes * in_modes, axis=-1),
-                ],
-                axis=-1,
-            ),
-            basis,
+        tangents = jnp.stack(
+            [
+                jnp.sum(slopes * out_modes, axis=-1),
+                along,
+                jnp.sum(slopes * in_modes, axis=-1),
+            ],
+            axis=-1,
         )
         stretch = _safe_norm(tangents)
         unit_tangents = tangents / stretch[:, None]
@@ -288,7 +284,7 @@ class AerodynamicDrag(AbstractGeneralisedForce):
             winds[num_nodes + 1],
         )
         forces = jnp.concatenate([tether_forces, subsatellite_force[None], shuttle_force[None]])
-        return positions, winds, densities, forces, (stacked, basis)
+        return stacked, winds, densities, forces, basis
 
     def __call__(self, t, coordinates, velocities, context):
         """$Q_i = \\sum F \\cdot \\partial R / \\partial q_i$ (paper eq. 8b, D10), in closed form.
@@ -296,13 +292,14 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         The same virtual work as `loads(...).generalised_force` (which differentiates the
         positions in forward mode, one tangent per coordinate), with the derivatives of
         $R_p = \\rho_p B(\\alpha, \\gamma)$ written out: $\\rho_p$ the tether-basis
-        position of point $p$ relative to S, $B$ the basis (`tether_basis`), and
-        $\\rho_p = r_p + A$ with $A = -\\sum m_p r_p / m$ (eq. P7). The angles move only
-        $B$: $Q_\\alpha = \\sum_{ab} (\\partial_\\alpha B)_{ab} \\sum_p \\rho_{p,a} F_{p,b}$,
-        likewise $Q_\\gamma$. The strain and the modes move only $r_p$ (and A with it):
-        with $f_p = B F_p$ the tether-basis force and $f = \\sum_p f_p$,
-        $Q_i = \\sum_p (f_p - m_p f / m) \\cdot \\partial r_p / \\partial q_i$, where
-        $\\partial r / \\partial\\epsilon = (0, \\xi L, 0)$, $\\partial r / \\partial A_n =
+        position of point $p$ relative to S (a row), $B$ the basis (`tether_basis`), and
+        $\\rho_p = r_p + A$ with $A = -\\sum m_p r_p / m$ (eq. P7). With $f_p$ the
+        tether-basis force, $F_p = f_p B$. The angles move only $B$:
+        $Q_\\alpha = \\sum_p \\rho_p (\\partial_\\alpha B) B^T f_p^T
+        = \\sum_{ab} [(\\partial_\\alpha B) B^T]_{ab} \\sum_p \\rho_{p,a} f_{p,b}$, likewise
+        $Q_\\gamma$. The strain and the modes move only $r_p$ (and A with it): with
+        $f = \\sum_p f_p$, $Q_i = \\sum_p (f_p - m_p f / m) \\cdot \\partial r_p / \\partial q_i$,
+        where $\\partial r / \\partial\\epsilon = (0, \\xi L, 0)$, $\\partial r / \\partial A_n =
         (\\phi_n, 0, 0)$, $\\partial r / \\partial B_n = (0, 0, \\phi_n)$ (eq. P4; the
         subsatellite at $\\xi = 1$, $\\phi_n = 0$; the Shuttle's point at A, $r = 0$).
         `tests/test_drag.py` holds the two routes equal to 1e-12 relative.
@@ -310,7 +307,7 @@ class AerodynamicDrag(AbstractGeneralisedForce):
         system = context.system
         q = jnp.asarray(coordinates, dtype=float)
         qdot = jnp.asarray(velocities, dtype=float)
-        _, _, _, forces, (stacked, basis) = self._point_loads(t, q, qdot, context)
+        stacked, _, _, forces, basis = self._point_loads(t, q, qdot, context)
         num_modes = system.num_modes
         nodes, weights, shapes, _ = modal_quadrature(num_modes, system.quadrature_points)
         num_nodes = nodes.shape[0]
@@ -332,12 +329,15 @@ class AerodynamicDrag(AbstractGeneralisedForce):
                 jnp.stack([zero, zero, zero]),
             ]
         )
-        # sum_p rho_p (x) F_p, (tether component a, orbital component b); elementwise
-        # sums rather than dots (see equations._contract).
+        # sum_p rho_p (x) f_p, (tether component a, tether component b).
         moment = jnp.sum(stacked[:, :, None] * forces[:, None, :], axis=0)
-        angles = jnp.stack([jnp.sum(basis_pitch * moment), jnp.sum(basis_roll * moment)])
-        local = jnp.sum(basis[None, :, :] * forces[:, None, :], axis=-1)  # f_p = B F_p
-        total = jnp.sum(local, axis=0)
+        angles = jnp.stack(
+            [
+                jnp.sum((basis_pitch @ basis.T) * moment),
+                jnp.sum((basis_roll @ basis.T) * moment),
+            ]
+        )
+        total = jnp.sum(forces, axis=0)
         # m_p / m for the tether nodes and the subsatellite (the Shuttle's r_p = 0).
         length = context.length.length
         fractions = (
@@ -349,7 +349,7 @@ class AerodynamicDrag(AbstractGeneralisedForce):
             )
             / system.total_mass
         )
-        moved = local[: num_nodes + 1] - fractions[:, None] * total  # f_p - m_p f / m
+        moved = forces[: num_nodes + 1] - fractions[:, None] * total  # f_p - m_p f / m
         along = np.append(nodes, 1.0)
         strain = length * jnp.sum(along * moved[:, 1])
         out_modes = jnp.sum(shapes * moved[:num_nodes, 0:1], axis=0)
@@ -373,6 +373,26 @@ def _prescribed(context: ForceContext) -> Prescribed:
     )
 
 
+def _point_kinematics(system, q, qdot, context: ForceContext):
+    """Tether-basis positions and inertial velocities relative to S of the nodes, the
+    subsatellite and the attachment point (`forces.PointKinematics`), eqs. (P4)-(P7)."""
+    kin = kinematics(system, q, qdot, _prescribed(context))
+    # `kinematics` gives inertial velocities relative to the attachment point A (its
+    # positions before the centre-of-mass shift are measured from A). The velocity of
+    # A relative to S is -P/m with P the momentum relative to A, since S does not move
+    # relative to itself (eq. 1a differentiated; docs/drag.md D6).
+    momentum = (
+        jnp.sum(kin.node_masses[:, None] * kin.node_velocities, axis=0)
+        + system.subsatellite_mass * kin.subsatellite_velocity
+    )
+    attachment_velocity = -momentum / system.total_mass
+    velocities = (
+        jnp.concatenate([kin.node_velocities, kin.subsatellite_velocity[None], jnp.zeros((1, 3))])
+        + attachment_velocity
+    )
+    return _stacked_positions(kin), velocities
+
+
 def _stacked_positions(kin) -> Float[Array, "points 3"]:
     """Tether-basis positions relative to S: nodes, subsatellite, attachment point."""
     return jnp.concatenate(
@@ -380,6 +400,8 @@ def _stacked_positions(kin) -> Float[Array, "points 3"]:
     )
 
 
-def _to_orbital(rows, matrix):
-    """`rows @ matrix` for a 3 x 3 `matrix`, written elementwise (see equations._contract)."""
+def _rows_times(rows, matrix):
+    """`rows @ matrix` for a 3 x 3 `matrix`, as elementwise products and sums: XLA's CPU
+    backend fuses them with their neighbours, where a `dot` of 34 x 3 by 3 x 3 is a
+    separate kernel."""
     return jnp.sum(rows[:, :, None] * matrix[None, :, :], axis=1)

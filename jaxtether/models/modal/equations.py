@@ -48,6 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .forces import PointKinematics
 from .lagrangian import split_coordinates
 from .quadrature import axial_quadrature, modal_quadrature
 
@@ -282,10 +283,19 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     gravity_roll = turn[0] * cos_roll * cos_pitch + turn[1] * sin_roll * cos_pitch
 
     # -- elastic energy (eq. P10) ---------------------------------------------------
+    # External forces, given the points' positions and velocities relative to S found
+    # above (forces.PointKinematics): the subsatellite is the last node, A the last point.
+    points_kinematics = None
+    if model.forces:
+        points_kinematics = PointKinematics(
+            positions=points.T,
+            velocities=jnp.concatenate([relative, -momentum[:, None]], 1).T,
+        )
+    external = model.generalised_force(t, q, qdot, points_kinematics)
+
     slope_squared = (u_slope**2 + v_slope**2) / length**2
     wi, wj, wk = weighted
     di, dj = drive[0], drive[1]
-    external = model.generalised_force(t, q, qdot)
 
     def elastic(node_strain):
         """Weighted tension EA w e / (1 + e) at the nodes for the stretch 1 + node_strain."""
