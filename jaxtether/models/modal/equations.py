@@ -36,10 +36,14 @@ with $\\xi L \\to \\psi_m$) by a fixed number of passes.
 
 **The solve.** The modal blocks of $M$ are constant matrices times $\\rho_c L$:
 $M_{AA} = M_{BB} = \\rho_c L (G - (\\rho_c L / m) g g^T)$ with the quadrature Gram matrix
-$G = \\Phi^T \\mathrm{diag}(w) \\Phi$ ($\\approx I$) and $g = \\Phi^T w$, and $M_{AB} = 0$. Their
-inverse is precomputed up to a rank-one (Sherman-Morrison) term, so eliminating the modes
-leaves a $3 \\times 3$ Schur complement for $(\\alpha, \\gamma, \\epsilon)$, solved in closed
-form. Every step is $O(N \\cdot \\text{nodes}) = O(N^2)$.
+$G = \\Phi^T \\mathrm{diag}(w) \\Phi$ ($\\approx I$) and $g = \\Phi^T w$, and $M_{AB} = 0$.
+The coupling blocks $\\sum_k m_k \\phi_n(\\xi_k)(J_k - P/m)$ need only the moments
+$\\rho_c L\\,G A$, $\\rho_c L\\,G B$, $\\rho_c L\\,g$ and $\\rho_c L\\,f$ with
+$f = \\Phi^T \\mathrm{diag}(w)\\,\\xi$ (docs/physics.md, eq. P12a), so the projection onto the
+modes carries the forces alone. The inverse of $M_{AA}$ is precomputed up to a rank-one
+(Sherman-Morrison) term, so eliminating the modes leaves a $3 \\times 3$ Schur complement
+for $(\\alpha, \\gamma, \\epsilon)$, solved in closed form. Every step is
+$O(N \\cdot \\text{nodes}) = O(N^2)$.
 """
 
 import functools
@@ -90,10 +94,15 @@ def _constants(num_modes: int, num_points: int, axial: bool = False) -> dict[str
     if num_modes:
         gram = shapes.T @ (weights[:, None] * shapes)
         moment = shapes.T @ weights
+        first_moment = shapes.T @ (weights * nodes)
         gram_inverse = np.linalg.inv(gram)
         projected = gram_inverse @ moment
         constants.update(
+            # The interpolation to the nodes with the Gram matrix below it, so that the
+            # same product gives G A and G B for the coupling blocks (eq. P12a).
+            interpolation=np.vstack([constants["modal"], gram]),
             moment=moment,
+            first_moment=first_moment,
             gram_inverse=gram_inverse,
             projected=projected,
             moment_projected=np.asarray(moment @ projected),
@@ -203,11 +212,15 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     masses = tether_mass * constants["weights"] + system.subsatellite_mass * constants["tip"]
     mass_rates = relative_rate * tether_mass * constants["weights"]
 
-    # Deflections u, v, their rates and xi-slopes at the nodes (eq. P4), in one product.
+    # Deflections u, v, their rates and xi-slopes at the nodes (eq. P4), and G A, G B
+    # (eq. P12a), in one product.
     if num_modes:
-        fields = constants["modal"] @ jnp.stack([out_modes, in_modes, out_rates, in_rates], 1)
+        fields = constants["interpolation"] @ jnp.stack(
+            [out_modes, in_modes, out_rates, in_rates], 1
+        )
         u, v, u_rate, v_rate = fields[:count].T
-        u_slope, v_slope, u_slope_rate, v_slope_rate = fields[count:].T
+        u_slope, v_slope, u_slope_rate, v_slope_rate = fields[count : 2 * count].T
+        gram_out, gram_in = fields[2 * count :, :2].T  # G A, G B
     else:
         u = v = u_rate = v_rate = u_slope = v_slope = u_slope_rate = v_slope_rate = 0.0 * xi
 
@@ -366,7 +379,7 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     if not num_modes:
         return _solve_spd3(mass_rigid, force_rigid)
 
-    # -- modal rows: one projection onto phi_n and phi_n' for everything -------------
+    # -- modal rows: one projection onto phi_n and phi_n' ---------------------------
     # Out-of-plane A_n: dT/dA = sum m D.(phi (0, -gamma_dot, -spin sin) + flow phi' e_i);
     # in-plane B_n: dT/dB = sum m D.(phi spin (sin, -cos, 0) + flow phi' e_k).
     on_shapes = jnp.stack(
@@ -380,23 +393,38 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     on_slopes = jnp.stack(
         [flow * wi - elastic_slope * u_slope, flow * wk - elastic_slope * v_slope], 1
     )
-    # The coupling blocks M_{A, rigid}, M_{B, rigid} = sum m phi (J - P / m): the
-    # two-body term -P_A P^T / m folded in, as sum m phi = P_A.
-    centred = masses[:, None] * (columns - column_sums[:, None, :] / total_mass)
-    zeros = jnp.zeros((count, 3))
-    operand = jnp.concatenate(
+    on_modes = constants["modal"].T @ jnp.concatenate([on_shapes, on_slopes], 0)  # (modes, 2)
+    # The coupling blocks M_{A, rigid}, M_{B, rigid} = sum m phi (J - P / m) (the
+    # two-body term folded in) from the mode shapes' moments, eq. (P12a): J's i
+    # components are (v sin, s, 0) and its k components (s cos - u sin, 0, 0), with
+    # sum m phi v = rho L G B, sum m phi s = rho L (s / xi) f, sum m phi = rho L g.
+    moment = constants["moment"]
+    stretched_length = length * stretch  # s / xi
+    coupling_out = tether_mass * jnp.stack(
         [
-            jnp.concatenate([on_shapes[:, :1], centred[0], on_shapes[:, 1:], centred[2]], 1),
-            jnp.concatenate([on_slopes[:, :1], zeros, on_slopes[:, 1:], zeros], 1),
+            sin_roll * gram_in - moment * column_sums[0, 0] / total_mass,
+            stretched_length * constants["first_moment"] - moment * column_sums[0, 1] / total_mass,
+            jnp.zeros(num_modes),
         ],
-        0,
+        1,
     )
-    on_modes = constants["modal"].T @ operand  # (modes, 8)
+    coupling_in = tether_mass * jnp.stack(
+        [
+            cos_roll * stretched_length * constants["first_moment"]
+            - sin_roll * gram_out
+            - moment * column_sums[2, 0] / total_mass,
+            jnp.zeros(num_modes),
+            jnp.zeros(num_modes),
+        ],
+        1,
+    )
     # (mode, plane A/B, [force, M_rigid columns]), external forces added to the force.
     external_modes = jnp.stack(
         [external[3 : 3 + num_modes], external[3 + num_modes : 3 + 2 * num_modes]], 1
     )
-    rhs_modes = on_modes.reshape(num_modes, 2, 4) + external_modes[:, :, None] * np.eye(4)[0]
+    rhs_modes = jnp.concatenate(
+        [(on_modes + external_modes)[:, :, None], jnp.stack([coupling_out, coupling_in], 1)], 2
+    )
 
     # -- eliminate the modes: M_AA^{-1} = M_BB^{-1} by Sherman-Morrison ---------------
     # (G - c g g^T)^{-1} = G^{-1} + c h h^T / (1 - c g.h), h = G^{-1} g, c = rho L / m.
