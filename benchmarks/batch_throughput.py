@@ -111,20 +111,21 @@ def measure(repeats, sections=("rhs", "solve", "montecarlo")):
         pitches = jnp.linspace(-0.02, 0.02, size)
         out[f"solve_batch{size}_runs_per_s"] = size / best(lambda: runs(plain, pitches))
 
+    from jaxtether.io import with_overrides
     from jaxtether.montecarlo import MonteCarloConfig, Normal
     from jaxtether.montecarlo.runner import simulate_runs
 
     for size, count in ((1, 4), (batch, batch)) if "montecarlo" in sections else ():
         config = MonteCarloConfig(
-            case="fig2a",
+            mission=with_overrides(cases.mission("fig2a"), {"simulation.orbits": 1.0}),
             num_modes=4,
-            orbits=1.0,
             num_runs=count,
+            batch_size=size,
             chunk_size=size,
             num_saves=201,
             trace_points=101,
             seed=0,
-            uncertainties={"pitch": Normal(0.0, 0.01)},
+            uncertainties={"pitch_deg": Normal(0.0, float(np.degrees(0.01)))},
         )
         indices = np.arange(count)
         wall = best(lambda: simulate_runs(config, indices)[0]["succeeded"].to_numpy())

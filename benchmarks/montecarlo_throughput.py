@@ -29,19 +29,27 @@ import time
 import numpy as np
 
 
+def _mission(orbits):
+    """Fig. 2(a)'s shipped mission over `orbits` orbits."""
+    from jaxtether import cases
+    from jaxtether.io import with_overrides
+
+    return with_overrides(cases.mission("fig2a"), {"simulation.orbits": float(orbits)})
+
+
 def _config(num_modes, batch, orbits):
     from jaxtether.montecarlo import MonteCarloConfig, Normal
 
     return MonteCarloConfig(
-        case="fig2a",
+        mission=_mission(orbits),
         num_modes=num_modes,
-        orbits=orbits,
         num_runs=batch,
+        batch_size=batch,
         chunk_size=batch,
         num_saves=241,
         trace_points=121,
         seed=0,
-        uncertainties={"pitch": Normal(0.0, 0.01)},
+        uncertainties={"pitch_deg": Normal(0.0, float(np.degrees(0.01)))},
     )
 
 
@@ -80,15 +88,15 @@ def time_dask(num_modes, batch, orbits, workers=2, chunks_per_worker=2):
 
     num_chunks = workers * chunks_per_worker
     config = MonteCarloConfig(
-        case="fig2a",
+        mission=_mission(orbits),
         num_modes=num_modes,
-        orbits=orbits,
         num_runs=batch * num_chunks,
+        batch_size=batch,
         chunk_size=batch,
         num_saves=241,
         trace_points=121,
         seed=0,
-        uncertainties={"pitch": Normal(0.0, 0.01)},
+        uncertainties={"pitch_deg": Normal(0.0, float(np.degrees(0.01)))},
     )
     client, cluster = dask_client(workers=workers)
     try:
@@ -112,9 +120,9 @@ def _model_and_states(num_modes, count, orbits):
 
     case = cases.fig2a(num_modes)
     model = jt.ModalModel(case.system, case.orbit, case.law)
-    draws = sample({"pitch": Normal(0.0, 0.01)}, 0, np.arange(count))
+    draws = sample({"pitch_deg": Normal(0.0, float(np.degrees(0.01)))}, 0, np.arange(count))
     states = [
-        apply_inputs(model, case.initial_state, {"pitch": draws["pitch"][i]})[1]
+        apply_inputs(model, case.initial_state, {"pitch_deg": draws["pitch_deg"][i]})[1]
         for i in range(count)
     ]
     return model, states, orbits * float(case.orbit.period)
