@@ -264,7 +264,8 @@ class PiecewiseExponentialAtmosphere(AbstractAtmosphere):
         altitude = _checked_altitude(altitude)
         # "compare_all": one fused comparison against the band bases (28 in the standard
         # table), where the default binary search is a loop of dependent steps; 0.5
-        # against 1.7 us for the 34 points of an N = 4 tether (docs/benchmarks.md, "Drag").
+        # against 1.7 us for the 34 points of an N = 4 tether (docs/benchmarks.md,
+        # "Batched right-hand side").
         band = jnp.clip(
             jnp.searchsorted(self.base_altitudes, altitude, side="right", method="compare_all") - 1,
             0,
