@@ -170,9 +170,10 @@ class LumpedModel(eqx.Module):
         the wind normal to its chord (or, with `tether_force="wind"`, along the whole
         wind), shared equally by its end nodes; the reel segment's half at A and the
         Shuttle's own drag go to the Shuttle lump. The subsatellite takes
-        $-\\tfrac12 C_{d,b} A_b \\rho |V| V$ (paper eq. 6a). Winds and densities come from
-        `relative_wind` and the atmosphere of the modal drag model, so both models see
-        the same air. `inertial` are inertial velocities relative to S.
+        $-\\tfrac12 C_{d,b} A_b \\rho |V| V$ (paper eq. 6a). Winds come from
+        `relative_wind` (eqs. D6-D7; the modal drag model evaluates the same equations in
+        tether-basis components) and densities from the modal drag model's atmosphere, so
+        both models see the same air. `inertial` are inertial velocities relative to S.
         """
         drag = self.drag
         system = self.system
