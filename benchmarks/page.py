@@ -11,6 +11,7 @@ import json
 
 import section_batch
 import section_compile
+import section_controller
 import section_gradient
 import section_montecarlo
 import section_rhs
@@ -23,6 +24,7 @@ WRITTEN = ROOT / "benchmarks" / "written"
 # The measured sections, in the order `run.py` measures them when none is named.
 SECTIONS = {
     "solvers": section_solvers,
+    "controller": section_controller,
     "scipy": section_scipy,
     "rhs": section_rhs,
     "compile": section_compile,
@@ -35,6 +37,7 @@ SECTIONS = {
 # its file in `benchmarks/written/`.
 LAYOUT = (
     "solvers",
+    "controller",
     "scipy",
     "rhs",
     "compile",

@@ -13,8 +13,8 @@ after compilation, in one process on one machine (named on the page, with its lo
 average when the section started); compare ratios, not absolute times, across machines.
 
 Sections, each in `benchmarks/section_NAME.py` (`measure()` returns the numbers,
-`render(data)` the lines of the page): solvers, scipy, rhs, compile, batch, gradient
-(runs `gradient_modes.py`), montecarlo (runs `montecarlo_throughput.py`, the longest:
+`render(data)` the lines of the page): solvers, controller, scipy, rhs, compile, batch,
+gradient (runs `gradient_modes.py`), montecarlo (runs `montecarlo_throughput.py`, the longest:
 about 6 minutes on 2 cores). All of them take about 15 minutes on the 2-core machine.
 The helpers they share are in `benchmarks/common.py`.
 

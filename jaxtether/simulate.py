@@ -11,7 +11,7 @@ from . import _validation, persisted, physical
 from .control import AbstractFeedbackLaw, ClosedLoopModel, Reel, ReelLimits
 from .defaults import DEFAULT_ATOL as DEFAULT_ATOL
 from .defaults import DEFAULT_MAX_STEPS as DEFAULT_MAX_STEPS
-from .defaults import DEFAULT_NUM_SAVES
+from .defaults import DEFAULT_NUM_SAVES, STEP_INTEGRAL_COEFFICIENT, STEP_PROPORTIONAL_COEFFICIENT
 from .defaults import DEFAULT_RTOL as DEFAULT_RTOL
 from .deployment import AbstractDeploymentLaw
 from .models.base import AbstractModel
@@ -266,7 +266,13 @@ def _solve(
     else:
         term, args, jump_ts = diffrax.ODETerm(_vector_field), model, None
     controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol), jump_ts=jump_ts
+        diffrax.PIDController(
+            rtol=rtol,
+            atol=atol,
+            pcoeff=STEP_PROPORTIONAL_COEFFICIENT,
+            icoeff=STEP_INTEGRAL_COEFFICIENT,
+        ),
+        jump_ts=jump_ts,
     )
     solution = diffrax.diffeqsolve(
         term,

@@ -135,7 +135,7 @@ SWITCHING_RATE, FIRST_SWITCH, SECOND_SWITCH = 1.25e-3, 1.125e3, 1.275e3  # 1/s, 
 
 
 @eqx.filter_jit
-def _strain_history(second_switch_length):
+def _strain_history(second_switch_length, tolerance):
     law = jt.CombinationLaw(1e3, SWITCHING_RATE, FIRST_SWITCH, second_switch_length)
     model = jt.ModalModel(SYSTEM, ORBIT, law)
     result = jt.solve(
@@ -143,8 +143,8 @@ def _strain_history(second_switch_length):
         jt.TetherState(1),
         400.0,
         num_saves=21,
-        rtol=1e-10,
-        atol=1e-10,
+        rtol=tolerance,
+        atol=tolerance,
         adjoint=diffrax.ForwardMode(),
     )
     return result.strain
@@ -154,16 +154,23 @@ def test_forward_derivative_through_a_moving_switch_matches_differences():
     # L2 moves only the second switch, t2 = t1 + (L2 - L1) / (c L1), and the third phase
     # after it, so the strain history is flat in L2 before t2 and rings after it.
     second = jnp.asarray(SECOND_SWITCH)
-    _, tangent = eqx.filter_jit(lambda x: jax.jvp(_strain_history, (x,), (jnp.ones(()),)))(second)
+    tangent_tolerance, difference_tolerance = jnp.asarray(1e-10), jnp.asarray(1e-12)
+    _, tangent = eqx.filter_jit(
+        lambda x: jax.jvp(lambda y: _strain_history(y, tangent_tolerance), (x,), (jnp.ones(()),))
+    )(second)
     step = 1e-3  # m
-    differences = (_strain_history(second + step) - _strain_history(second - step)) / (2 * step)
+    differences = (
+        _strain_history(second + step, difference_tolerance)
+        - _strain_history(second - step, difference_tolerance)
+    ) / (2 * step)
     scale = float(jnp.max(jnp.abs(tangent)))
     assert scale > 1e-7  # per metre of L2: the switch's motion matters
-    # Measured 4e-7 of the largest tangent (truncation of the differences at this step
-    # ~2e-8, the rest their integration noise at rtol 1e-10). Integrated in t rather than
-    # in the switch-fixed time (jaxtether/simulate.py), the derivative at the saves after
-    # t2 was off by 5e-5 at this rtol (1e-3 at rtol 1e-8), not shrinking with rtol: the
-    # bound 1e-5 passes the one by a factor of 25 and fails the other by 5.
+    # Measured 8e-7 of the largest tangent: the differences' integration noise at rtol
+    # 1e-12 over 2 mm (2e-5 at rtol 1e-10, hence the tighter runs for them), truncation
+    # ~2e-8; the tangent at rtol 1e-10 is within 2e-8 of the one at 1e-12. Integrated in
+    # t rather than in the switch-fixed time (jaxtether/simulate.py), the derivative at
+    # the saves after t2 was off by 5e-5 at rtol 1e-10 (1e-3 at rtol 1e-8), not shrinking
+    # with rtol: the bound 1e-5 passes the one by a factor of 12 and fails the other by 5.
     np.testing.assert_allclose(
         np.asarray(tangent), np.asarray(differences), rtol=0, atol=1e-5 * scale
     )

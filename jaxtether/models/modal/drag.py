@@ -212,7 +212,10 @@ class AerodynamicDrag(AbstractGeneralisedForce):
             stacked, point_velocities = context.points.positions, context.points.velocities
 
         # The relative wind (eqs. D6-D7, `frames.relative_wind`) with the orbital-frame
-        # vectors in tether components, `basis @ v`.
+        # vectors in tether components, `basis @ v`. Written out in this basis rather
+        # than by calling `frames.relative_wind` (orbital components, which the bead
+        # model calls): tests/test_drag.py checks this wind against finite differences
+        # of the Earth-centred positions.
         orbit = context.orbit
         zero = jnp.zeros_like(orbit.radius)
         psi = orbit.true_anomaly + context.argument_of_perigee
