@@ -32,8 +32,9 @@ commands that measured them, as their text gives them:
 - `batched_rhs.md`: `python benchmarks/batch_throughput.py --compare /tmp/base --sections
   rhs` (and `--sections solve montecarlo`);
 - `scipy_baselines.md`: `python benchmarks/scipy_baselines.py --rtols 1e-2 1e-3 1e-5 1e-8
-  --numpy-rtols 1e-3 1e-5 --heyoka`;
-- `ensemble_baselines.md`: `python benchmarks/ensemble_baselines.py --simd`.
+  --numpy-rtols 1e-3 --heyoka`;
+- `ensemble_baselines.md`: `python benchmarks/ensemble_baselines.py --simd --rtols 1e-1 1e-2 1e-3
+  1e-5`.
 """
 
 import argparse

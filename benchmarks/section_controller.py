@@ -11,19 +11,28 @@ the cost; the wall times of the default and the shipped controller are measured 
 each the best of five.
 """
 
+import importlib
+import pathlib
+
 import jax
 import numpy as np
-from common import best_of
+from common import ROOT, best_of
 
 import jaxtether as jt
-import jaxtether.simulate
 from jaxtether import cases
 from jaxtether.defaults import STEP_INTEGRAL_COEFFICIENT, STEP_PROPORTIONAL_COEFFICIENT
+from jaxtether.io.mission import load_mission
 
+# The module, not the function `jaxtether.simulate` that the package exports by that name.
+SIMULATE = importlib.import_module("jaxtether.simulate")
 NUM_SAVES = 201
 # (mission, rtol = atol): Fig. 2(a) at its fastest accurate tolerance and at the default
 # one, and the drag (Fig. 2(c)) and retrieval (Fig. 3) cases at 1e-6.
 RUNS = (("fig2a", 1e-5), ("fig2a", 1e-8), ("fig2c", 1e-6), ("fig3", 1e-6))
+# A shipped mission run as `jaxtether run` runs it (its own tolerances and saves): the
+# closed-loop retrieval with the quasi-static strain and axial damping, where the steps
+# are seldom rejected. Steps only (one run takes 30-40 s).
+MISSION_FILES = ("experiments/retrieval_closed_loop.toml",)
 DEFAULT = (0.0, 1.0)  # diffrax's default: the integral controller
 SHIPPED = (STEP_PROPORTIONAL_COEFFICIENT, STEP_INTEGRAL_COEFFICIENT)
 # diffrax's documented suggestions for moderately difficult ODEs (0.4/0.3, 0.3/0.3,
@@ -33,10 +42,7 @@ CANDIDATES = (DEFAULT, (0.4, 0.3), (0.3, 0.3), (0.2, 0.4), (0.3, 0.4), (0.2, 0.3
 
 def _use(coefficients):
     """Make `jaxtether.solve` build its controller with these (pcoeff, icoeff)."""
-    (
-        jaxtether.simulate.STEP_PROPORTIONAL_COEFFICIENT,
-        jaxtether.simulate.STEP_INTEGRAL_COEFFICIENT,
-    ) = coefficients
+    SIMULATE.STEP_PROPORTIONAL_COEFFICIENT, SIMULATE.STEP_INTEGRAL_COEFFICIENT = coefficients
     jax.clear_caches()
 
 
@@ -61,13 +67,12 @@ def measure() -> dict:
 
             _use(DEFAULT)
             reference = np.asarray(run(1e-11).pitch_deg)
-            walls = {}
-            for coefficients in (DEFAULT, SHIPPED):
-                _use(coefficients)
-                walls[coefficients] = best_of(lambda: run(rtol).pitch, repeats=5)
             for coefficients in CANDIDATES:
                 _use(coefficients)
                 result = run(rtol)
+                wall = None
+                if coefficients in (DEFAULT, SHIPPED):
+                    wall, _ = best_of(lambda: run(rtol).pitch, repeats=5)
                 rows.append(
                     dict(
                         case=name,
@@ -79,7 +84,32 @@ def measure() -> dict:
                         pitch_error_deg=float(
                             np.max(np.abs(np.asarray(result.pitch_deg) - reference))
                         ),
-                        wall_s=walls.get(coefficients),
+                        wall_s=wall,
+                        succeeded=bool(result.succeeded),
+                    )
+                )
+                print(rows[-1], flush=True)
+        for path in MISSION_FILES:
+            mission = load_mission(ROOT / path)
+            for coefficients in CANDIDATES:
+                _use(coefficients)
+                result = jt.simulate(
+                    mission.system,
+                    mission.orbit,
+                    mission.law,
+                    mission.initial_state,
+                    **mission.simulate_options(),
+                )
+                rows.append(
+                    dict(
+                        case=pathlib.Path(path).stem,
+                        rtol=mission.simulation["rtol"],
+                        pcoeff=coefficients[0],
+                        icoeff=coefficients[1],
+                        steps=int(result.num_steps),
+                        rejected=int(result.num_rejected_steps),
+                        pitch_error_deg=None,
+                        wall_s=None,
                         succeeded=bool(result.succeeded),
                     )
                 )
@@ -102,7 +132,9 @@ def render(data) -> list[str]:
         f" ships pcoeff = {shipped[0]}, icoeff = {shipped[1]}). Pitch error: the largest "
         "difference from a rtol = atol = 1e-11 run. One step costs the same under every "
         "controller, so the steps are the cost; wall: best of 5 after compilation, for "
-        "the default and the shipped controller.",
+        "the default and the shipped controller, one after the other in one process: "
+        "this machine's run-to-run noise (up to 1.5x) is larger than the controllers' "
+        "difference, which the exact step counts give.",
         "",
         "| case | rtol | pcoeff | icoeff | steps | rejected | steps / default's "
         "| pitch error (deg) | wall (s) |",
@@ -114,15 +146,16 @@ def render(data) -> list[str]:
         if (row["pcoeff"], row["icoeff"]) == DEFAULT:
             default_steps[key] = row["steps"]
         wall = "-" if row["wall_s"] is None else f"{row['wall_s']:.3f}"
+        error = "-" if row["pitch_error_deg"] is None else f"{row['pitch_error_deg']:.1e}"
         marker = " (shipped)" if (row["pcoeff"], row["icoeff"]) == shipped else ""
         lines.append(
             f"| {row['case']} | {row['rtol']:.0e} | {row['pcoeff']}{marker} | "
             f"{row['icoeff']} | {row['steps']} | {row['rejected']} | "
-            f"{row['steps'] / default_steps[key]:.2f} | {row['pitch_error_deg']:.1e} "
-            f"| {wall} |"
+            f"{row['steps'] / default_steps[key]:.2f} | {error} | {wall} |"
         )
+    paper_runs = [row for row in data["rows"] if row["pitch_error_deg"] is not None]
     totals = {}
-    for row in data["rows"]:
+    for row in paper_runs:
         key = (row["pcoeff"], row["icoeff"])
         totals[key] = totals.get(key, 0) + row["steps"]
     in_range = {
@@ -134,14 +167,25 @@ def render(data) -> list[str]:
     lines += [
         "",
         "The explicit solver's step is bounded by the stability of the fast axial and "
-        "transverse oscillations (section above): the integral controller keeps pushing "
-        "the step past that bound and has a large share of its steps rejected. A PI "
-        "controller (Gustafsson, ACM TOMS 17 (4), 1991) damps the step sequence. Steps "
-        "over the four runs: default "
+        "transverse oscillations (section above): on the paper's cases the integral "
+        "controller keeps pushing the step past that bound and has a large share of its "
+        "steps rejected. A PI controller (Gustafsson, ACM TOMS 17 (4), 1991) damps the "
+        f"step sequence. Steps over the {len(RUNS)} runs of the paper's cases: default "
         f"{totals[DEFAULT]}, shipped {totals[shipped]} "
         f"({totals[shipped] / totals[DEFAULT]:.2f}x); fewest within diffrax's recommended "
         f"range (pcoeff >= 0.2, icoeff >= 0.3, sum <= 0.7): pcoeff = {best[0]}, icoeff = "
         f"{best[1]}, {in_range[best]}.",
-        "",
     ]
+    for row in data["rows"]:
+        if row["pitch_error_deg"] is None and (row["pcoeff"], row["icoeff"]) == shipped:
+            default = next(
+                other["steps"]
+                for other in data["rows"]
+                if other["case"] == row["case"] and (other["pcoeff"], other["icoeff"]) == DEFAULT
+            )
+            lines.append(
+                f"On `{row['case']}`, whose steps are seldom rejected, the shipped controller "
+                f"takes {row['steps'] / default:.2f}x the default's steps."
+            )
+    lines.append("")
     return lines
