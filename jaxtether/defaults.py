@@ -17,7 +17,9 @@ integral controller (pcoeff 0, icoeff 1) overshoots the boundary and has a fifth
 steps rejected. The PI controller (Gustafsson, ACM TOMS 17 (4), 1991) smooths the
 step-size sequence; (0.2, 0.3) lies in the range diffrax's documentation recommends
 (pcoeff >= 0.2, icoeff >= 0.3, sum <= 0.7) and took the fewest steps of it on the paper's
-cases (docs/benchmarks.md, "Step-size controller")."""
+cases, 0.83-0.90x the integral controller's; on the closed-loop retrieval mission, whose
+steps are seldom rejected, it takes 1.09x as many (docs/benchmarks.md, "Step-size
+controller")."""
 STEP_INTEGRAL_COEFFICIENT = 0.3
 """`icoeff` of the step-size controller; see `STEP_PROPORTIONAL_COEFFICIENT`."""
 DEFAULT_MAX_STEPS = 400_000
