@@ -16,7 +16,7 @@ import pathlib
 
 import jax
 import numpy as np
-from common import ROOT, best_of
+from common import ROOT, best_of, run_solve
 
 import jaxtether as jt
 from jaxtether import cases
@@ -55,14 +55,8 @@ def measure() -> dict:
             duration = float(mission.simulation["orbits"]) * float(mission.orbit.period)
 
             def run(tolerance, model=model, mission=mission, duration=duration):
-                return jt.solve(
-                    model,
-                    mission.initial_state,
-                    duration,
-                    num_saves=NUM_SAVES,
-                    rtol=tolerance,
-                    atol=tolerance,
-                    max_steps=400_000,
+                return run_solve(
+                    model, mission.initial_state, duration, None, tolerance, num_saves=NUM_SAVES
                 )
 
             _use(DEFAULT)
