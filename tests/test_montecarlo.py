@@ -394,6 +394,78 @@ def _run_on_local_cluster(tmp_path):
     return summary
 
 
+# The command, in a process with K host devices (`XLA_FLAGS` must say so before JAX
+# starts, hence a subprocess); it prints how many batches the sharded program ran, so
+# that a silent fall-back to one device (or to one run at a time) fails the test.
+_DEVICES_SCRIPT = """
+import sys
+from jaxtether.montecarlo import command, runner
+sharded = runner._sharded_program
+calls = []
+def counted(*arguments, **keywords):
+    outputs = sharded(*arguments, **keywords)
+    calls.append(1)
+    return outputs
+runner._sharded_program = counted
+status = command.main(sys.argv[1:])
+print("sharded batches:", len(calls))
+sys.exit(status)
+"""
+
+
+def _study_on_host_devices(study, out, devices):
+    import os
+    import subprocess
+    import sys
+
+    environment = dict(os.environ)
+    environment["XLA_FLAGS"] = (
+        environment.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={devices}"
+    )
+    command = [sys.executable, "-c", _DEVICES_SCRIPT, str(study), "--out", str(out)]
+    command += ["--devices", str(devices), "--no-progress"]
+    return subprocess.run(command, capture_output=True, text=True, env=environment)
+
+
+def test_two_local_devices_give_the_same_runs(reference, study_directory, tmp_path):
+    """`--devices 2` splits each batch of 16 over two host devices (`jax.shard_map`).
+
+    The study is the first chunk of the reference (its 16 runs, the same draws: a run's
+    draws depend on its index alone). Each device vectorises 8 runs where the reference
+    vectorises 16, another XLA program, so the runs agree to round-off amplified by
+    their ~1000 steps, the 1e-9 of `test_vmap_width_changes_only_roundoff`, not
+    bitwise; the failures (max_steps) are the same runs.
+    """
+    study = study_directory / "two_devices.toml"
+    study.write_text(TOML.replace("num_runs = 64", "num_runs = 16"))
+    process = _study_on_host_devices(study, tmp_path / "out", 2)
+    assert process.returncode == 0, process.stderr
+    assert "sharded batches: 1" in process.stdout  # the one batch of 16, on both devices
+    _, summary = reference
+    other = pd.read_parquet(tmp_path / "out" / "summary.parquet")
+    expected = summary.iloc[:16].reset_index(drop=True)
+    assert other["succeeded"].any() and not other["succeeded"].all()  # both kinds of run
+    assert (other["succeeded"] == expected["succeeded"]).all()
+    pd.testing.assert_frame_equal(
+        other.drop(columns=["num_steps"]), expected.drop(columns=["num_steps"]), rtol=1e-9
+    )
+
+
+def test_devices_the_batch_does_not_split_over_are_refused(study_directory, tmp_path):
+    # 16 runs per batch over 3 devices: one line and exit 2 before any run (and before
+    # anything is compiled); in this process, with one device, 2 devices are refused.
+    study = study_directory / "three_devices.toml"
+    study.write_text(TOML.replace("num_runs = 64", "num_runs = 16"))
+    process = _study_on_host_devices(study, tmp_path / "a", 3)
+    assert process.returncode == 2
+    assert "batch_size = 16 does not split over devices = 3" in process.stderr
+    assert "Traceback" not in process.stderr
+    assert not (tmp_path / "a" / "summary.parquet").exists()
+    with pytest.raises(ValueError, match="JAX sees 1 local device"):
+        run_montecarlo(_config(), tmp_path / "b", devices=2, progress=False)
+    assert not (tmp_path / "b").exists()
+
+
 def test_resume_refuses_another_study(reference, tmp_path):
     out, _ = reference
     copy = tmp_path / "copy"

@@ -249,23 +249,33 @@ def _sharded_run_batch(mesh, model, state, inputs, duration, rtol, atol, **stati
     """`_run_batch` with the batch split over the devices of `mesh` (axis `"runs"`).
 
     Each device integrates its slice of the chunk on its own (no communication), so a
-    run's result does not depend on the number of devices.
+    run's result does not depend on the number of devices beyond the round-off of a
+    narrower `vmap` (each device vectorises `batch_size / K` runs).
     """
     from jax.sharding import NamedSharding, PartitionSpec
 
-    sharding = NamedSharding(mesh, PartitionSpec("runs"))
-    inputs = jax.device_put(inputs, sharding)
+    inputs = jax.device_put(inputs, NamedSharding(mesh, PartitionSpec("runs")))
+    return _sharded_program(mesh, model, state, inputs, duration, rtol, atol, **static)
+
+
+@eqx.filter_jit
+def _sharded_program(mesh, model, state, inputs, duration, rtol, atol, **static):
+    # Jitted at module level (the mesh is a static, hashable argument), so every chunk
+    # of a study reuses one compilation, as `_run_batch` does.
+    from jax.sharding import PartitionSpec
 
     def local(local_inputs):
         return _run_batch(model, state, local_inputs, duration, rtol, atol, **static)
 
-    return jax.jit(
-        jax.shard_map(
-            local,
-            mesh=mesh,
-            in_specs=PartitionSpec("runs"),
-            out_specs=PartitionSpec("runs"),
-        )
+    # No value is shared between the devices, so the varying-axes check has nothing to
+    # guard; with it on, shard_map rejects diffrax's loops, whose carries start from
+    # constants (the same on every device) and become per-device values.
+    return jax.shard_map(
+        local,
+        mesh=mesh,
+        in_specs=PartitionSpec("runs"),
+        out_specs=PartitionSpec("runs"),
+        check_vma=False,
     )(inputs)
 
 
@@ -399,7 +409,9 @@ def simulate_runs(
         else:
             outputs = _run_batch(*arguments, **static)
         summary, trace, series = jax.device_get(outputs)
-    except Exception as error:  # an equinox runtime check (XlaRuntimeError) in one run
+    except (jax.errors.JaxRuntimeError, eqx.EquinoxRuntimeError) as error:
+        # A runtime check failed in one run of the batch. Anything else (a tracing or
+        # type error) is a fault of the program, not of a run, and is raised as it is.
         if len(runs) == 1:
             return _exception_frames(config, runs, inputs, error)
         return _concatenate(

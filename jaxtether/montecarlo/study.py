@@ -63,6 +63,12 @@ def run_montecarlo(
     """
     if backend not in ("local", "dask"):
         raise ValueError(f"backend = {backend!r}; use 'local' or 'dask'.")
+    mesh = local_mesh(devices) if backend == "local" else None
+    if mesh is not None and config.batch_size % mesh.size:
+        raise ValueError(
+            f"batch_size = {config.batch_size} does not split over devices = {mesh.size};"
+            f" use a batch_size that is a multiple of {mesh.size}."
+        )
     store = ResultStore(out, config)
     store.open()
     done = store.finished_chunks()
@@ -85,7 +91,7 @@ def run_montecarlo(
 
     try:
         if backend == "local":
-            run_chunks(config, remaining, finished, mesh=local_mesh(devices))
+            run_chunks(config, remaining, finished, mesh=mesh)
         else:
             from .cluster import dask_client, run_chunks_dask
 
