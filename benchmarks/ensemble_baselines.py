@@ -8,7 +8,10 @@ rates zero, `--saves` saved points per run (default 101).
 
 - jaxtether: one `eqx.filter_jit` of `jax.vmap` over `jaxtether.solve` (Dopri8,
   rtol = atol, jump_ts at the law's switches), the batch path of docs/montecarlo.md; it
-  runs on one core.
+  runs on one core. With `--devices K` (default 2), also the same vmap split over K
+  XLA host devices by `jax.shard_map`, as `jaxtether montecarlo --devices K` splits its
+  batches, measured in a subprocess started with K host devices (the flag must be set
+  before JAX starts, and it slows a one-device program in the same process).
 - heyoka: the same closed-form equations as heyoka expressions
   (`benchmarks/numpy_equations.py`, `heyoka_system`), Taylor integrator in compact mode,
   `ensemble_propagate_grid` over the batch with heyoka's thread pool (one thread per
@@ -26,9 +29,11 @@ repository root: `python benchmarks/ensemble_baselines.py [--simd] [--json PATH]
 """
 
 import argparse
+import functools
 import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 
@@ -79,29 +84,103 @@ def problem(batch: int, orbits: float, saves: int):
     return model, duration, save_times, pitches, np.stack(states)
 
 
+def _one_run(duration, saves, rtol):
+    """One run of the batch from its initial pitch (rad) and strain: its pitch (rad).
+
+    The model is an argument of the compiled function (traced, as a user's model is),
+    not a constant folded into it.
+    """
+
+    def one(model, pitch, strain):
+        state = jt.TetherState(model.system.num_modes, pitch=pitch, strain=strain)
+        result = jt.solve(
+            model,
+            state,
+            duration,
+            num_saves=saves,
+            solver=diffrax.Dopri8(),
+            rtol=rtol,
+            atol=rtol,
+            max_steps=400_000,
+        )
+        return result.pitch
+
+    return one
+
+
 def jaxtether_batch(model, duration, saves, pitches, strains, rtol):
     """A compiled function running the whole batch; returns pitch (rad), (batch, saves)."""
-    num_modes = model.system.num_modes
+    one = _one_run(duration, saves, rtol)
 
     @eqx.filter_jit
     def run(model, pitches, strains):
-        def one(pitch, strain):
-            state = jt.TetherState(num_modes, pitch=pitch, strain=strain)
-            result = jt.solve(
-                model,
-                state,
-                duration,
-                num_saves=saves,
-                solver=diffrax.Dopri8(),
-                rtol=rtol,
-                atol=rtol,
-                max_steps=400_000,
-            )
-            return result.pitch
-
-        return jax.vmap(one)(pitches, strains)
+        return jax.vmap(one, in_axes=(None, 0, 0))(model, pitches, strains)
 
     return lambda: run(model, jnp.asarray(pitches), jnp.asarray(strains))
+
+
+def jaxtether_sharded_batch(model, duration, saves, pitches, strains, rtol, devices):
+    """`jaxtether_batch` with the batch split over `devices` host devices (`jax.shard_map`).
+
+    Each device runs `jax.vmap` over its slice (no communication), as the Monte Carlo
+    runner's `--devices` does (`jaxtether/montecarlo/runner.py`, `_sharded_run_batch`).
+    """
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    one = _one_run(duration, saves, rtol)
+    mesh = Mesh(np.array(jax.local_devices()[:devices]), ("runs",))
+    split = NamedSharding(mesh, PartitionSpec("runs"))
+
+    @eqx.filter_jit
+    def run(model, pitches, strains):
+        return jax.shard_map(
+            functools.partial(jax.vmap(one, in_axes=(None, 0, 0)), model),
+            mesh=mesh,
+            in_specs=(PartitionSpec("runs"), PartitionSpec("runs")),
+            out_specs=PartitionSpec("runs"),
+            check_vma=False,  # no value is shared between the devices
+        )(pitches, strains)
+
+    pitches = jax.device_put(jnp.asarray(pitches), split)
+    strains = jax.device_put(jnp.asarray(strains), split)
+    return lambda: run(model, pitches, strains)
+
+
+def _devices_child(arguments):
+    # Runs in a subprocess started with `arguments.child_devices` host devices.
+    model, duration, _, pitches, states = problem(
+        arguments.batch, arguments.orbits, arguments.saves
+    )
+    strains = states[:, 2] * 1e-3
+    devices = arguments.child_devices
+    assert len(jax.local_devices()) >= devices, jax.local_devices()
+    rows = []
+    for rtol in arguments.rtols:
+        if rtol > 1e-2:
+            continue
+        wall, pitch = median_wall(
+            jaxtether_sharded_batch(
+                model, duration, arguments.saves, pitches, strains, rtol, devices
+            )
+        )
+        rows.append(dict(rtol=rtol, wall_s=wall, pitch=np.asarray(pitch).tolist()))
+    print("RESULT " + json.dumps(rows))
+
+
+def jaxtether_on_devices(arguments, devices):
+    """The rows of `jaxtether_sharded_batch`, measured in a subprocess with K host devices."""
+    environment = dict(os.environ)
+    environment["XLA_FLAGS"] = (
+        environment.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={devices}"
+    ).strip()
+    command = [sys.executable, os.path.abspath(__file__), f"--child-devices={devices}"]
+    command += [f"--batch={arguments.batch}", f"--orbits={arguments.orbits}"]
+    command += [f"--saves={arguments.saves}", "--rtols", *map(str, arguments.rtols)]
+    output = subprocess.run(
+        command, env=environment, capture_output=True, text=True, check=True
+    ).stdout
+    line = [line for line in output.splitlines() if line.startswith("RESULT ")][-1]
+    return json.loads(line[len("RESULT ") :])
 
 
 def heyoka_ensemble(params, states, switch_times, duration, save_times, tol, simd):
@@ -176,8 +255,18 @@ def main(argv=None) -> int:
     parser.add_argument("--saves", type=int, default=101)
     parser.add_argument("--rtols", type=float, nargs="+", default=[1e-1, 1e-2, 1e-3, 1e-5, 1e-8])
     parser.add_argument("--simd", action="store_true", help="also heyoka's SIMD batch mode")
+    parser.add_argument(
+        "--devices",
+        type=int,
+        default=2,
+        help="also jaxtether split over this many host devices (0 or 1: not)",
+    )
     parser.add_argument("--json", metavar="PATH", help="also write the rows as JSON here")
+    parser.add_argument("--child-devices", type=int, default=0, help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
+    if arguments.child_devices:
+        _devices_child(arguments)
+        return 0
     started = os.getloadavg()[0]
     model, duration, save_times, pitches, states = problem(
         arguments.batch, arguments.orbits, arguments.saves
@@ -220,6 +309,17 @@ def main(argv=None) -> int:
                 pitch_error_deg=error(pitch),
             )
         )
+    if arguments.devices > 1:
+        for row in jaxtether_on_devices(arguments, arguments.devices):
+            record(
+                dict(
+                    library=f"jaxtether (vmap on {arguments.devices} host devices)",
+                    rtol=row["rtol"],
+                    wall_s=row["wall_s"],
+                    runs_per_s=arguments.batch / row["wall_s"],
+                    pitch_error_deg=error(np.asarray(row["pitch"])),
+                )
+            )
     for simd in (False, True) if arguments.simd else (False,):
         label = "heyoka ensemble, SIMD batch of 4" if simd else "heyoka ensemble"
         for rtol in arguments.rtols:
@@ -255,14 +355,16 @@ def main(argv=None) -> int:
             name = row["library"]
             if name not in best or row["runs_per_s"] > best[name]["runs_per_s"]:
                 best[name] = row
-    ours = best.get("jaxtether (vmap, 1 core)")
-    for name, row in best.items():
-        if ours and row is not ours:
-            print(
-                f"equal accuracy: {name} {row['runs_per_s']:.1f} runs/s (tol {row['rtol']:.0e}) "
-                f"against jaxtether {ours['runs_per_s']:.1f} (rtol {ours['rtol']:.0e}): "
-                f"heyoka / jaxtether = {row['runs_per_s'] / ours['runs_per_s']:.2f}"
-            )
+    for ours_name in [name for name in best if name.startswith("jaxtether")]:
+        ours = best[ours_name]
+        for name, row in best.items():
+            if not name.startswith("jaxtether"):
+                print(
+                    f"equal accuracy: {name} {row['runs_per_s']:.1f} runs/s (tol "
+                    f"{row['rtol']:.0e}) against {ours_name} {ours['runs_per_s']:.1f} (rtol "
+                    f"{ours['rtol']:.0e}): heyoka / jaxtether = "
+                    f"{row['runs_per_s'] / ours['runs_per_s']:.2f}"
+                )
     if arguments.json:
         with open(arguments.json, "w") as file:
             json.dump(dict(arguments=vars(arguments), load=started, rows=rows), file, indent=2)

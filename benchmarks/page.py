@@ -157,6 +157,9 @@ def targets(stored) -> list[str]:
         for row in stored["montecarlo"]["rows"]:
             scipy = row["scipy_loop"]["runs_per_s"]
             measured = f"{row['vmap']['runs_per_s'] / scipy:.0f}x (one process)"
+            if row.get("two_devices"):
+                two = row["two_devices"]["runs_per_s"] / scipy
+                measured += f", {two:.0f}x (2 host devices, one process)"
             if row.get("dask"):
                 measured += f", {row['dask']['runs_per_s'] / scipy:.0f}x (Dask, 2 processes)"
             rows.append(

@@ -23,8 +23,9 @@ def render(data) -> list[str]:
         "loop is `solve_ivp` (DOP853, same tolerances) calling the jitted vector field.",
         "",
         "| N | vmap batch, 1 process | vmap, 2 host devices | Dask, 2 worker processes "
-        "| jit loop | SciPy loop | vmap / SciPy | Dask / SciPy | vmap / jit loop |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| jit loop | SciPy loop | vmap / SciPy | 2 devices / SciPy | Dask / SciPy "
+        "| vmap / jit loop |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in data["rows"]:
         two, dask = row["two_devices"], row.get("dask")
@@ -35,6 +36,7 @@ def render(data) -> list[str]:
             f"{'-' if dask is None else format(dask['runs_per_s'], '.3f')} | "
             f"{row['jit_loop']['runs_per_s']:.3f} | {scipy:.4f} | "
             f"{row['vmap']['runs_per_s'] / scipy:.0f}x | "
+            f"{'-' if two is None else format(two['runs_per_s'] / scipy, '.0f') + 'x'} | "
             f"{'-' if dask is None else format(dask['runs_per_s'] / scipy, '.0f') + 'x'} | "
             f"{row['vmap']['runs_per_s'] / row['jit_loop']['runs_per_s']:.2f}x |"
         )
@@ -42,8 +44,10 @@ def render(data) -> list[str]:
         "",
         "The Dask figure is a LocalCluster of two single-threaded worker processes on "
         "this 2-core machine, each running whole vmapped chunks (compile excluded: each "
-        "worker ran one chunk first). Two host devices in one process are slower; see "
-        "docs/montecarlo.md.",
+        "worker ran one chunk first). The two host devices are one process whose batch "
+        "`jax.shard_map` splits in two (`jaxtether montecarlo --devices 2`, with "
+        "`XLA_FLAGS=--xla_force_host_platform_device_count=2`), measured in a "
+        "subprocess started with that flag.",
         "",
     ]
     return lines
