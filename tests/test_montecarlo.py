@@ -460,7 +460,7 @@ def test_devices_the_batch_does_not_split_over_are_refused(study_directory, tmp_
     assert process.returncode == 2
     assert "batch_size = 16 does not split over devices = 3" in process.stderr
     assert "Traceback" not in process.stderr
-    assert not (tmp_path / "a" / "summary.parquet").exists()
+    assert not (tmp_path / "a").exists()  # nothing written, not even --out
     with pytest.raises(ValueError, match="JAX sees 1 local device"):
         run_montecarlo(_config(), tmp_path / "b", devices=2, progress=False)
     assert not (tmp_path / "b").exists()

@@ -54,11 +54,16 @@ def run(arguments) -> int:
     """
     from .config import load_config
     from .report import write_report
-    from .study import run_montecarlo
+    from .study import run_montecarlo, study_mesh
 
     try:
         config = load_config(arguments.config)
     except (OSError, ValueError) as error:
+        print(f"{arguments.config}: {error}", file=sys.stderr)
+        return 2
+    try:  # before --out is made: a bad --devices writes nothing
+        study_mesh(config, arguments.backend, arguments.devices)
+    except ValueError as error:
         print(f"{arguments.config}: {error}", file=sys.stderr)
         return 2
     from ..io.safety import OutputError, check_writable_output_dir

@@ -30,6 +30,24 @@ class _ProgressBar:
             self.bar.close()
 
 
+def study_mesh(config: MonteCarloConfig, backend: str = "local", devices: int | None = 1):
+    """The device mesh that `run_montecarlo` splits each batch over (`None`: one device).
+
+    Raises `ValueError`, naming the option, for an unknown `backend`, more `devices` than
+    JAX sees, or a `config.batch_size` that does not split evenly over them; called
+    before anything is written.
+    """
+    if backend not in ("local", "dask"):
+        raise ValueError(f"backend = {backend!r}; use 'local' or 'dask'.")
+    mesh = local_mesh(devices) if backend == "local" else None
+    if mesh is not None and config.batch_size % mesh.size:
+        raise ValueError(
+            f"batch_size = {config.batch_size} does not split over devices = {mesh.size};"
+            f" use a batch_size that is a multiple of {mesh.size}."
+        )
+    return mesh
+
+
 def run_montecarlo(
     config: MonteCarloConfig,
     out: str | os.PathLike,
@@ -61,14 +79,7 @@ def run_montecarlo(
 
     **Returns:** the summary table of all runs, sorted by run (also `out/summary.parquet`).
     """
-    if backend not in ("local", "dask"):
-        raise ValueError(f"backend = {backend!r}; use 'local' or 'dask'.")
-    mesh = local_mesh(devices) if backend == "local" else None
-    if mesh is not None and config.batch_size % mesh.size:
-        raise ValueError(
-            f"batch_size = {config.batch_size} does not split over devices = {mesh.size};"
-            f" use a batch_size that is a multiple of {mesh.size}."
-        )
+    mesh = study_mesh(config, backend, devices)
     store = ResultStore(out, config)
     store.open()
     done = store.finished_chunks()
