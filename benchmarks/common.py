@@ -2,9 +2,11 @@
 
 Paths of the results and the page, the description of the machine, the timers, the
 Fig. 2(a) set-up with its reference solve and errors, the runner of the benchmark scripts
-that measure in a fresh process, and the choice of the fastest accurate row.
+that measure in a fresh process (also one started with several XLA host devices), the
+split of a vmapped batch over host devices, and the choice of the fastest accurate row.
 """
 
+import functools
 import json
 import os
 import pathlib
@@ -16,7 +18,9 @@ import tempfile
 import time
 
 import diffrax
+import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import jaxtether as jt
@@ -112,3 +116,50 @@ def fastest_below(rows, threshold=1e-3):
     """The fastest of `rows` whose pitch error is below `threshold` (deg), or None."""
     accurate = [row for row in rows if row["pitch_error_deg"] < threshold]
     return min(accurate, key=lambda row: row["wall_s"]) if accurate else None
+
+
+def host_devices_result(command, devices):
+    """Run `command` (an argv list) in a process started with `devices` XLA host devices.
+
+    The flag must be set before JAX starts, hence a fresh process; it also slows a
+    one-device program in the same process, so the one-device rows are measured here.
+    **Returns:** the JSON of the last line of its output that starts with `RESULT `.
+    """
+    environment = dict(os.environ)
+    environment["XLA_FLAGS"] = (
+        environment.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={devices}"
+    ).strip()
+    output = subprocess.run(
+        command, env=environment, capture_output=True, text=True, check=True
+    ).stdout
+    line = [line for line in output.splitlines() if line.startswith("RESULT ")][-1]
+    return json.loads(line[len("RESULT ") :])
+
+
+def split_over_devices(batched, devices):
+    """`batched(model, *arrays)`, a `vmap` over the arrays, split over `devices` devices.
+
+    As `jaxtether montecarlo --devices K` splits its batches: `jax.shard_map` over the
+    arrays' leading axis, each device running `batched` on its slice (no communication).
+    **Returns:** `(run, place)`: the compiled `run(model, *arrays)`, and `place(array)`,
+    which puts an array on the devices, split the same way.
+    """
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    mesh = Mesh(np.array(jax.local_devices()[:devices]), ("runs",))
+    split = PartitionSpec("runs")
+
+    @eqx.filter_jit
+    def run(model, *arrays):
+        return jax.shard_map(
+            functools.partial(batched, model),
+            mesh=mesh,
+            in_specs=(split,) * len(arrays),
+            out_specs=split,
+            check_vma=False,  # no value is shared between the devices
+        )(*arrays)
+
+    def place(array):
+        return jax.device_put(jnp.asarray(array), NamedSharding(mesh, split))
+
+    return run, place

@@ -29,11 +29,9 @@ repository root: `python benchmarks/ensemble_baselines.py [--simd] [--json PATH]
 """
 
 import argparse
-import functools
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 
@@ -49,6 +47,7 @@ import numpy as np  # noqa: E402
 import jaxtether as jt  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402
 import numpy_equations  # noqa: E402
 
 ACCURACY_DEG = 1e-3
@@ -125,24 +124,9 @@ def jaxtether_sharded_batch(model, duration, saves, pitches, strains, rtol, devi
     Each device runs `jax.vmap` over its slice (no communication), as the Monte Carlo
     runner's `--devices` does (`jaxtether/montecarlo/runner.py`, `_sharded_run_batch`).
     """
-    from jax.sharding import Mesh, NamedSharding, PartitionSpec
-
-    one = _one_run(duration, saves, rtol)
-    mesh = Mesh(np.array(jax.local_devices()[:devices]), ("runs",))
-    split = NamedSharding(mesh, PartitionSpec("runs"))
-
-    @eqx.filter_jit
-    def run(model, pitches, strains):
-        return jax.shard_map(
-            functools.partial(jax.vmap(one, in_axes=(None, 0, 0)), model),
-            mesh=mesh,
-            in_specs=(PartitionSpec("runs"), PartitionSpec("runs")),
-            out_specs=PartitionSpec("runs"),
-            check_vma=False,  # no value is shared between the devices
-        )(pitches, strains)
-
-    pitches = jax.device_put(jnp.asarray(pitches), split)
-    strains = jax.device_put(jnp.asarray(strains), split)
+    batched = jax.vmap(_one_run(duration, saves, rtol), in_axes=(None, 0, 0))
+    run, place = common.split_over_devices(batched, devices)
+    pitches, strains = place(pitches), place(strains)
     return lambda: run(model, pitches, strains)
 
 
@@ -169,18 +153,10 @@ def _devices_child(arguments):
 
 def jaxtether_on_devices(arguments, devices):
     """The rows of `jaxtether_sharded_batch`, measured in a subprocess with K host devices."""
-    environment = dict(os.environ)
-    environment["XLA_FLAGS"] = (
-        environment.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={devices}"
-    ).strip()
     command = [sys.executable, os.path.abspath(__file__), f"--child-devices={devices}"]
     command += [f"--batch={arguments.batch}", f"--orbits={arguments.orbits}"]
     command += [f"--saves={arguments.saves}", "--rtols", *map(str, arguments.rtols)]
-    output = subprocess.run(
-        command, env=environment, capture_output=True, text=True, check=True
-    ).stdout
-    line = [line for line in output.splitlines() if line.startswith("RESULT ")][-1]
-    return json.loads(line[len("RESULT ") :])
+    return common.host_devices_result(command, devices)
 
 
 def heyoka_ensemble(params, states, switch_times, duration, save_times, tol, simd):

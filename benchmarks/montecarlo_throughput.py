@@ -22,11 +22,11 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 
 import numpy as np
+from common import host_devices_result
 
 
 def _mission(orbits):
@@ -185,23 +185,9 @@ def _child(arguments):
 
 
 def time_two_devices(num_modes, batch, orbits):
-    environment = dict(os.environ)
-    environment["XLA_FLAGS"] = (
-        environment.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
-    ).strip()
-    command = [
-        sys.executable,
-        __file__,
-        "--child",
-        f"--num-modes={num_modes}",
-        f"--batch={batch}",
-        f"--orbits={orbits}",
-    ]
-    output = subprocess.run(
-        command, env=environment, capture_output=True, text=True, check=True
-    ).stdout
-    line = [line for line in output.splitlines() if line.startswith("RESULT ")][-1]
-    return json.loads(line[len("RESULT ") :])
+    command = [sys.executable, __file__, "--child", f"--num-modes={num_modes}"]
+    command += [f"--batch={batch}", f"--orbits={orbits}"]
+    return host_devices_result(command, 2)
 
 
 def machine() -> str:

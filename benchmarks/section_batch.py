@@ -8,17 +8,14 @@ before JAX starts): `python benchmarks/section_batch.py --devices 2 --json PATH`
 """
 
 import argparse
-import functools
 import json
 import os
-import subprocess
 import sys
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
-from common import fig2a_setup, timed
+from common import fig2a_setup, host_devices_result, split_over_devices, timed
 
 import jaxtether as jt
 from jaxtether.simulate import DEFAULT_RTOL
@@ -39,28 +36,12 @@ def _rows(devices, sizes):
     duration = float(case.orbit.period)  # one orbit per run keeps 256 runs affordable
     batched = jax.vmap(_one(duration), in_axes=(None, 0))
     if devices > 1:
-        from jax.sharding import Mesh, NamedSharding, PartitionSpec
-
-        mesh = Mesh(np.array(jax.local_devices()[:devices]), ("runs",))
-        split = NamedSharding(mesh, PartitionSpec("runs"))
-
-        @eqx.filter_jit
-        def batch(model, pitches):
-            return jax.shard_map(
-                functools.partial(batched, model),
-                mesh=mesh,
-                in_specs=PartitionSpec("runs"),
-                out_specs=PartitionSpec("runs"),
-                check_vma=False,  # no value is shared between the devices
-            )(pitches)
+        batch, place = split_over_devices(batched, devices)
     else:
-        split = None
-        batch = eqx.filter_jit(batched)
+        batch, place = eqx.filter_jit(batched), jnp.asarray
     rows = []
     for size in sizes:
-        pitches = jnp.linspace(-0.02, 0.02, size)
-        if split is not None:
-            pitches = jax.device_put(pitches, split)
+        pitches = place(jnp.linspace(-0.02, 0.02, size))
         wall, _ = timed(lambda: batch(model, pitches), repeats=1 if size >= 64 else 3)
         rows.append(dict(batch=size, wall_s=wall, runs_per_s=size / wall))
         print(devices, "device(s):", rows[-1], flush=True)
@@ -70,21 +51,10 @@ def _rows(devices, sizes):
 def measure(sizes=SIZES) -> dict:
     """vmapped batch throughput: runs per second at batch sizes 1, 16, 64, 256."""
     rows = _rows(1, sizes)
-    environment = dict(os.environ)
-    environment["XLA_FLAGS"] = (
-        environment.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
-    ).strip()
-    split = [size for size in sizes if size % 2 == 0]
+    even = [str(size) for size in sizes if size % 2 == 0]  # batch 1 does not split
     command = [sys.executable, os.path.abspath(__file__), "--devices", "2", "--sizes"]
-    output = subprocess.run(
-        command + [str(size) for size in split],
-        env=environment,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    line = [line for line in output.splitlines() if line.startswith("RESULT ")][-1]
-    two = {row["batch"]: row for row in json.loads(line[len("RESULT ") :])}
+    results = host_devices_result(command + even, 2)
+    two = {row["batch"]: row for row in results}
     for row in rows:
         row["two_devices"] = two.get(row["batch"])
     return dict(rows=rows, orbits=1.0, rtol=DEFAULT_RTOL)

@@ -404,7 +404,7 @@ def simulate_runs(
         jnp.asarray(simulation["atol"]),
     )
     try:
-        if mesh is not None and batch_size % mesh.size == 0:
+        if mesh is not None:  # `study_mesh` checked that the batch splits evenly
             outputs = _sharded_run_batch(mesh, *arguments, **static)
         else:
             outputs = _run_batch(*arguments, **static)
