@@ -28,5 +28,6 @@ nav:
   - Deployment-law design: optimisation.md
   - Monte Carlo: montecarlo.md
   - Mission files: missions.md
+  - Integrators: integrators.md
   - Benchmarks: benchmarks.md
   - API: api.md

@@ -59,6 +59,7 @@ _EXPORTS = {
     "SimulationError": ".result",
     "simulate": ".simulate",
     "solve": ".simulate",
+    "ClassicalRungeKutta": ".solvers",
     "TetherState": ".state",
     "TetherSystem": ".system",
 }
@@ -81,6 +82,7 @@ _SUBMODULES = (
     "reference",
     "result",
     "runtime",
+    "solvers",
     "state",
     "system",
 )
@@ -130,6 +132,7 @@ if TYPE_CHECKING:  # the same names, for static type checkers
     from . import optimise as optimise
     from . import plotting as plotting
     from . import runtime as runtime
+    from . import solvers as solvers
     from .atmosphere import AbstractAtmosphere as AbstractAtmosphere
     from .atmosphere import ExponentialAtmosphere as ExponentialAtmosphere
     from .atmosphere import PiecewiseExponentialAtmosphere as PiecewiseExponentialAtmosphere
@@ -165,5 +168,6 @@ if TYPE_CHECKING:  # the same names, for static type checkers
     from .result import SimulationResult as SimulationResult
     from .simulate import simulate as simulate
     from .simulate import solve as solve
+    from .solvers import ClassicalRungeKutta as ClassicalRungeKutta
     from .state import TetherState as TetherState
     from .system import TetherSystem as TetherSystem

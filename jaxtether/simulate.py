@@ -19,6 +19,7 @@ from .models.modal import AbstractGeneralisedForce, LinearisedModel, ModalModel
 from .orbit import KeplerOrbit
 from .result import SimulationError as SimulationError
 from .result import SimulationResult as SimulationResult
+from .solvers import DEFAULT_SOLVER, solver_named
 from .state import TetherState
 from .system import TetherSystem
 
@@ -28,8 +29,8 @@ estimate, above 1e-2 the solution is not worth the name."""
 
 
 def default_solver() -> diffrax.AbstractSolver:
-    """Dopri8: chosen by measurement, see `docs/benchmarks.md`."""
-    return diffrax.Dopri8()
+    """Dopri8 (`solvers.DEFAULT_SOLVER`): chosen by measurement, see `docs/benchmarks.md`."""
+    return solver_named(DEFAULT_SOLVER)
 
 
 def _vector_field(t, y, model: AbstractModel):

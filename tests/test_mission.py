@@ -68,6 +68,7 @@ MALFORMED = [
     (_replace("duration_s = 300.0\n", ""), "simulation.orbits"),
     (_replace("num_saves = 31", "num_saves = 1"), "simulation.num_saves"),
     (_replace("num_saves = 31", 'num_saves = 31\nequations = "cubic"'), "simulation.equations"),
+    (_replace("num_saves = 31", 'num_saves = 31\nsolver = "euler"'), "simulation.solver"),
     (VALID + "\n[initial_state]\nin_plane_m = [1.0]\n", "initial_state.in_plane_m"),
     (VALID + "\n[initial_state]\npitch_deg = 120.0\n", "initial_state.pitch_deg"),
     (VALID + '\n[initial_state]\nstrain = "stretched"\n', "initial_state.strain"),

@@ -30,6 +30,7 @@ from ..deployment import (
     UniformLaw,
 )
 from ..orbit import KeplerOrbit
+from ..solvers import DEFAULT_SOLVER, SOLVERS, solver_named
 from ..state import TetherState
 from ..system import TetherSystem
 
@@ -374,6 +375,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "max_steps": Key(
             int, default=DEFAULT_MAX_STEPS, check=lambda n: 10 <= n <= 10**8, allowed="10 .. 1e8"
         ),
+        "solver": Key(
+            str,
+            default=DEFAULT_SOLVER,
+            check=lambda s: s in SOLVERS,
+            allowed=" | ".join(SOLVERS),
+            doc="the integrator; rk4 for loose tolerances (docs/integrators.md)",
+        ),
     },
     "output": {
         "name": Key(
@@ -686,6 +694,7 @@ class Mission:
             rtol=simulation["rtol"],
             atol=simulation["atol"],
             max_steps=simulation["max_steps"],
+            solver=solver_named(simulation["solver"]),
             equations=simulation["equations"],
             forces=self.forces,
         )

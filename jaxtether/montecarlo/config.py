@@ -17,8 +17,6 @@ import pathlib
 import tomllib
 from collections.abc import Mapping
 
-import diffrax
-
 from ..io.mission import (
     Mission,
     MissionError,
@@ -27,6 +25,7 @@ from ..io.mission import (
     with_num_modes,
     with_overrides,
 )
+from ..solvers import SOLVERS
 from .distributions import AbstractDistribution, from_config
 from .sampling import check_uncertainties
 
@@ -63,9 +62,6 @@ def check_success(success: Mapping) -> None:
                     f"statistics.success.{side}.{column} = {bound!r}; give a finite number."
                 )
 
-
-SOLVERS = {"dopri8": diffrax.Dopri8, "tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5}
-"""Solver names of `[study] solver`, to diffrax's solver classes."""
 
 # Exceedance thresholds used when the config gives none, one list per summary column.
 DEFAULT_THRESHOLDS = {
@@ -118,7 +114,9 @@ class MonteCarloConfig:
     - `trace_points`: points of the pitch/$B_1$ traces kept for every run (fan chart;
       default 121, or `num_saves` if fewer);
       `series_runs`: the first `series_runs` runs also keep their full saved series.
-    - `solver`: `"dopri8"` (the project's default), `"tsit5"` or `"dopri5"` (diffrax).
+    - `solver`: one of `jaxtether.solvers.SOLVERS` (`"dopri8"`, `"rk4"`, `"tsit5"`,
+      `"dopri5"`) in place of the mission's `simulation.solver`; `None` (the default)
+      keeps the mission's.
     - `thresholds`: summary column -> exceedance thresholds for the statistics.
     - `success`: optional bounds that define a successful run, `{"upper": {column:
       bound}, "lower": {column: bound}}` over the summary columns (e.g. no tumble:
@@ -137,7 +135,7 @@ class MonteCarloConfig:
     num_saves: int | None = None
     trace_points: int | None = None
     series_runs: int = 0
-    solver: str = "dopri8"
+    solver: str | None = None
     thresholds: Mapping[str, list[float]] = dataclasses.field(
         default_factory=lambda: dict(DEFAULT_THRESHOLDS)
     )
@@ -171,9 +169,14 @@ class MonteCarloConfig:
             mission = with_num_modes(mission, self.num_modes)
         if self.num_saves is not None and self.num_saves != mission.simulation["num_saves"]:
             mission = with_overrides(mission, {"simulation.num_saves": self.num_saves})
+        if self.solver is not None and self.solver not in SOLVERS:
+            raise ValueError(f"solver = {self.solver!r}; use one of {', '.join(SOLVERS)}.")
+        if self.solver is not None and self.solver != mission.simulation["solver"]:
+            mission = with_overrides(mission, {"simulation.solver": self.solver})
         object.__setattr__(self, "mission", mission)
         object.__setattr__(self, "num_modes", mission.system.num_modes)
         object.__setattr__(self, "num_saves", mission.simulation["num_saves"])
+        object.__setattr__(self, "solver", mission.simulation["solver"])
         if self.trace_points is None:
             object.__setattr__(self, "trace_points", min(DEFAULT_TRACE_POINTS, self.num_saves))
         if self.chunk_size % self.batch_size:
@@ -190,8 +193,6 @@ class MonteCarloConfig:
             raise ValueError(
                 f"series_runs = {self.series_runs}; give 0 <= series_runs <= num_runs."
             )
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver = {self.solver!r}; use one of {', '.join(SOLVERS)}.")
         check_uncertainties(self.uncertainties, self.num_modes, self.has_drag)
         if "rate_bias" in self.uncertainties and not hasattr(self.nominal.law, "rate"):
             raise ValueError(

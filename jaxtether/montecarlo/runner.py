@@ -29,8 +29,9 @@ from ..io.columns import column_names, columns, in_plane_column
 from ..models.modal import LinearisedModel, ModalModel
 from ..result import SimulationResult
 from ..simulate import solve
+from ..solvers import solver_named
 from ..state import TetherState
-from .config import SOLVERS, MonteCarloConfig
+from .config import MonteCarloConfig
 from .sampling import apply_inputs, sample
 from .statistics import SUMMARY_COLUMNS
 
@@ -391,7 +392,7 @@ def simulate_runs(
     static = dict(
         num_saves=config.num_saves,
         max_steps=simulation["max_steps"],
-        solver=SOLVERS[config.solver](),
+        solver=solver_named(config.solver),
         traces=trace_indices(config),
         offsets=(pitch_offset(config), equilibrium_offsets(config)),
     )

@@ -41,6 +41,7 @@ from ..control import AbstractFeedbackLaw, TrackingLaw
 from ..deployment import CombinationLaw, ExponentialLaw, UniformLaw
 from ..io import safety
 from ..io.mission import Mission, MissionError, resolve_mission, validate, with_overrides
+from ..solvers import SOLVERS, solver_named
 from . import objectives as terms
 from .loop import MODES, DeploymentProblem
 from .parametrisation import (
@@ -61,8 +62,8 @@ PRESCRIBED_ONLY = ("final_length_km", "deadline_s", "fraction", "num_coefficient
 SIGNALS = {"pitch": "deg", "roll": "deg", "b1": "m", "a1": "m"}
 
 KNOWN = {
-    "design": {"num_modes", "num_saves", "rtol", "atol", "max_steps", "mode"},
-    "verify": {"num_modes", "num_saves", "rtol", "atol", "max_steps"},
+    "design": {"num_modes", "num_saves", "rtol", "atol", "max_steps", "solver", "mode"},
+    "verify": {"num_modes", "num_saves", "rtol", "atol", "max_steps", "solver"},
     "law": {
         "family",
         "final_length_km",
@@ -264,6 +265,12 @@ def _fidelity(mission: Mission, section: dict, defaults: dict, name: str) -> Mis
             integer=True,
             allowed="10 .. 1e8",
         )
+    if "solver" in values:
+        if values["solver"] not in SOLVERS:
+            raise ConfigError(
+                f"{name}.solver = {values['solver']!r}: unknown; use one of {', '.join(SOLVERS)}."
+            )
+        overrides["simulation.solver"] = values["solver"]
     try:
         return with_overrides(mission, overrides)
     except MissionError as error:
@@ -692,6 +699,7 @@ def build(config: dict, path=None) -> DesignConfig:
             atol=design["atol"],
             num_saves=design["num_saves"],
             max_steps=design["max_steps"],
+            solver=solver_named(design["solver"]),
             mode=mode,
             reel=mission.reel,
             limits=mission.limits,

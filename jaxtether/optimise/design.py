@@ -31,6 +31,7 @@ from ..deployment import AbstractDeploymentLaw, ChebyshevRateLaw, CombinationLaw
 from ..io.mission import Mission, dumps_mission, loads_mission
 from ..io.safety import atomic_path, atomic_write_text, file_digests
 from ..simulate import simulate
+from ..solvers import solver_named
 from .config import DesignConfig
 from .loop import DeploymentProblem, optimise, outcome
 from .objectives import Objective, PeakBound
@@ -151,6 +152,7 @@ def _robust_statistics(problem: DeploymentProblem, law, robust: dict, mission: M
         atol=simulation["atol"],
         num_saves=simulation["num_saves"],
         max_steps=simulation["max_steps"],
+        solver=solver_named(simulation["solver"]),
         reel=mission.reel,
         limits=mission.limits,
     )
@@ -317,12 +319,14 @@ def run_design(config: DesignConfig, out, *, iterations: int | None = None, log=
             num_modes=problem.system.num_modes,
             rtol=float(problem.rtol),
             num_saves=problem.num_saves,
+            solver=config.mission.simulation["solver"],
             optimised=_design_numbers(last),
         ),
         verify_fidelity=dict(
             num_modes=config.verify_mission.system.num_modes,
             rtol=config.verify_mission.simulation["rtol"],
             num_saves=config.verify_mission.simulation["num_saves"],
+            solver=config.verify_mission.simulation["solver"],
         ),
         parameters=np.asarray(optimum).tolist(),
         objective=float(result.value),
