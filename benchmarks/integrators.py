@@ -21,7 +21,14 @@ from jaxtether import cases
 from jaxtether.io.mission import with_overrides
 
 EVALUATIONS_PER_STEP = {"dopri8": 13, "rk4": 4}
-RUNS = (("dopri8", 1e-2), ("rk4", 1e-2), ("dopri8", 1e-3), ("rk4", 1e-3), ("dopri8", 1e-4))
+RUNS = (
+    ("dopri8", 1e-2),
+    ("rk4", 1e-2),
+    ("dopri8", 1e-3),
+    ("rk4", 1e-3),
+    ("dopri8", 1e-4),
+    ("rk4", 1e-4),
+)
 REFERENCE_RTOL = 1e-11
 
 

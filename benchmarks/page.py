@@ -88,7 +88,7 @@ def targets(stored) -> list[str]:
                 _row(
                     "Fig. 2(a) forward, N = 4, pitch error < 1e-3 deg: wall after compile",
                     "< 0.1 s",
-                    f"{ours['wall_s']:.3f} s (Dopri8, rtol {ours['rtol']:.0e})",
+                    f"{ours['wall_s']:.3f} s ({ours['method']}, rtol {ours['rtol']:.0e})",
                 )
             )
             rows.append(
@@ -102,6 +102,16 @@ def targets(stored) -> list[str]:
             )
     # The hand-measured rows compare with the SciPy rows above them.
     rows += written("targets.md")
+    drag = stored.get("scipy", {}).get("cases", {}).get("Fig. 2(c), with drag")
+    ours = fastest_below([r for r in drag or [] if r["library"] == "diffrax"])
+    if ours:
+        rows.append(
+            _row(
+                "Fig. 2(c) forward (drag), N = 4, pitch error < 1e-3 deg: wall after compile",
+                "< 0.3 s",
+                f"{ours['wall_s']:.3f} s ({ours['method']}, rtol {ours['rtol']:.0e})",
+            )
+        )
     if "rhs" in stored:
         by_modes = {row["num_modes"]: row for row in stored["rhs"]["rows"]}
         if 4 in by_modes:

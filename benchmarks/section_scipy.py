@@ -9,8 +9,10 @@ from common import NUM_SAVES, errors, fastest_below, fig2a_setup, run_solve, tim
 
 import jaxtether as jt
 from jaxtether import cases
+from jaxtether.solvers import solver_named
 
 SCIPY_RUNS = (
+    ("DOP853", 1e-2),
     ("DOP853", 1e-3),
     ("DOP853", 1e-4),
     ("DOP853", 1e-5),
@@ -18,7 +20,23 @@ SCIPY_RUNS = (
     ("DOP853", 1e-8),
     ("LSODA", 1e-8),
 )
-DIFFRAX_RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8)
+DIFFRAX_RUNS = (
+    ("Dopri8", 1e-2),
+    ("Dopri8", 1e-3),
+    ("Dopri8", 1e-4),
+    ("Dopri8", 1e-5),
+    ("Dopri8", 1e-6),
+    ("Dopri8", 1e-8),
+    ("rk4", 1e-2),
+    ("rk4", 1e-3),
+)
+# The drag case's runs: the tolerance of the paper's comparisons, and the loose ones at
+# which the step is bounded by stability (docs/integrators.md).
+DRAG_SCIPY_RUNS = (("DOP853", 1e-3), ("DOP853", 1e-6))
+DRAG_DIFFRAX_RUNS = (("Dopri8", 1e-2), ("Dopri8", 1e-3), ("Dopri8", 1e-6), ("rk4", 1e-2))
+# Evaluations of the vector field per step (first same as last): Dopri8 has 14 stages,
+# the classical method 5 (docs/integrators.md, eq. I2).
+EVALUATIONS_PER_STEP = {"Dopri8": 13, "rk4": 4}
 
 
 def scipy_problem(model, initial_state):
@@ -61,8 +79,8 @@ def scipy_solve(numpy_field, state, switch_times, duration, method, rtol, save_t
     return np.concatenate(pieces, axis=1).T, evaluations
 
 
-def _scipy_case(model, initial_state, duration, scipy_runs, diffrax_rtols):
-    """Rows of SciPy and diffrax (Dopri8) runs with their pitch errors, one setting."""
+def _scipy_case(model, initial_state, duration, scipy_runs, diffrax_runs):
+    """Rows of SciPy and diffrax runs with their pitch errors, one setting."""
     save_times = np.linspace(0.0, duration, NUM_SAVES)
     reference = run_solve(model, initial_state, duration, diffrax.Dopri8(), 1e-12)
     reference_pitch = np.asarray(reference.pitch_deg)
@@ -86,17 +104,15 @@ def _scipy_case(model, initial_state, duration, scipy_runs, diffrax_rtols):
             )
         )
         print(rows[-1], flush=True)
-    for rtol in diffrax_rtols:
-        wall, result = timed(
-            lambda: run_solve(model, initial_state, duration, diffrax.Dopri8(), rtol)
-        )
+    for method, rtol in diffrax_runs:
+        solver = solver_named(method.lower())
+        wall, result = timed(lambda: run_solve(model, initial_state, duration, solver, rtol))
         rows.append(
             dict(
                 library="diffrax",
-                method="Dopri8",
+                method=method,
                 rtol=rtol,
-                # 12 evaluations per step (13 stages, first same as last).
-                evaluations=12 * int(result.num_steps),
+                evaluations=EVALUATIONS_PER_STEP[method] * int(result.num_steps),
                 wall_s=wall,
                 pitch_error_deg=errors(result, reference)[0],
             )
@@ -108,12 +124,12 @@ def _scipy_case(model, initial_state, duration, scipy_runs, diffrax_rtols):
 def measure() -> dict:
     """SciPy solve_ivp on the same equations, at a sweep of tolerances, with and without drag."""
     case, model, duration = fig2a_setup()
-    no_drag = _scipy_case(model, case.initial_state, duration, SCIPY_RUNS, DIFFRAX_RTOLS)
+    no_drag = _scipy_case(model, case.initial_state, duration, SCIPY_RUNS, DIFFRAX_RUNS)
     mission = cases.mission("fig2c")
     drag_model = jt.ModalModel(mission.system, mission.orbit, mission.law, mission.forces)
     drag_duration = float(mission.simulation["orbits"]) * float(mission.orbit.period)
     drag = _scipy_case(
-        drag_model, mission.initial_state, drag_duration, (("DOP853", 1e-6),), (1e-6,)
+        drag_model, mission.initial_state, drag_duration, DRAG_SCIPY_RUNS, DRAG_DIFFRAX_RUNS
     )
     return dict(cases={"Fig. 2(a), no drag": no_drag, "Fig. 2(c), with drag": drag})
 
@@ -126,15 +142,16 @@ def render(data) -> list[str]:
         f"Machine: {data['machine']}.",
         "",
         "SciPy drives the same jitted vector field (one Python call per evaluation), "
-        "restarted at the law's switch times; diffrax runs Dopri8 with the same "
-        "tolerances on the same scaled state. Error: largest pitch difference over the "
+        "restarted at the law's switch times; diffrax runs Dopri8, and the classical "
+        "Runge-Kutta pair `rk4` (docs/integrators.md) at loose tolerances, on the same "
+        "scaled state. Error: largest pitch difference over the "
         f"{NUM_SAVES} saved points from a Dopri8 rtol = 1e-12 run. Evaluations for "
-        "diffrax: 12 per step. The ratio compares each row with the diffrax run at the "
-        "same rtol.",
+        "diffrax: 13 per Dopri8 step, 4 per rk4 step. The ratio compares each SciPy row "
+        "with the Dopri8 run at the same rtol.",
         "",
     ]
     for name, rows in data["cases"].items():
-        ours = {row["rtol"]: row for row in rows if row["library"] == "diffrax"}
+        ours = {row["rtol"]: row for row in rows if row["method"] == "Dopri8"}
         lines += [
             f"### {name}",
             "",
@@ -160,7 +177,8 @@ def render(data) -> list[str]:
             lines += [
                 "",
                 f"At equal accuracy (each library at its fastest setting with pitch "
-                f"error below 1e-3 deg): diffrax {best_ours['wall_s']:.3f} s, SciPy "
+                f"error below 1e-3 deg): diffrax {best_ours['wall_s']:.3f} s "
+                f"({best_ours['method']}, rtol {best_ours['rtol']:.0e}), SciPy "
                 f"DOP853 {best_theirs['wall_s']:.2f} s, a ratio of "
                 f"**{best_theirs['wall_s'] / best_ours['wall_s']:.0f}x**.",
             ]

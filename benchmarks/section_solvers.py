@@ -3,6 +3,8 @@
 import diffrax
 from common import errors, fastest_below, fig2a_setup, reference_fig2a, run_solve, timed
 
+from jaxtether.solvers import ClassicalRungeKutta
+
 
 def measure() -> dict:
     """diffrax solvers on Fig. 2(a), N = 4, against a Dopri8 rtol = 1e-12 reference."""
@@ -13,12 +15,15 @@ def measure() -> dict:
         ("Tsit5", diffrax.Tsit5()),
         ("Dopri5", diffrax.Dopri5()),
         ("Dopri8", diffrax.Dopri8()),
+        ("rk4 (ClassicalRungeKutta)", ClassicalRungeKutta()),
         ("Kvaerno5 (implicit)", diffrax.Kvaerno5()),
     ]
     tolerances = {
         "Tsit5": (1e-6, 1e-8),
         "Dopri5": (1e-6, 1e-8),
-        "Dopri8": (1e-5, 1e-6, 1e-8, 1e-10),
+        "Dopri8": (1e-2, 1e-3, 1e-5, 1e-6, 1e-8, 1e-10),
+        # Loose tolerances, where the step is bounded by stability (docs/integrators.md).
+        "rk4 (ClassicalRungeKutta)": (1e-2, 1e-3, 1e-4),
         # Implicit: each step solves a nonlinear system with a Jacobian of the full RHS.
         "Kvaerno5 (implicit)": (1e-6,),
     }
@@ -73,10 +78,15 @@ def render(data) -> list[str]:
             "",
             f"Fastest with pitch error below 1e-3 deg: **{best['solver']} at rtol = "
             f"{best['rtol']:.0e}** ({best['wall_s']:.2f} s, {best['steps']} steps). "
-            "The step count barely falls as the tolerance loosens: the axial and "
+            "Dopri8's step count barely falls as the tolerance loosens: the axial and "
             "transverse modes are fast oscillations that bound an explicit method's "
             "step by stability, and an implicit method, which could step over them, "
-            "pays a Jacobian and a linear solve per step that cost more here.",
+            "pays a Jacobian and a linear solve per step that cost more here. Bounded "
+            "by stability, the cost is the evaluations per unit of the stability "
+            "interval on the imaginary axis: the classical Runge-Kutta pair (`rk4`, 4 "
+            "evaluations per step, interval 2.83) covers 2.5x as much per evaluation as "
+            "Dopri8 (13, 3.70), and wins at rtol 1e-3 .. 1e-2; at tighter tolerances "
+            "Dopri8's order wins (docs/integrators.md).",
             "",
         ]
     return lines

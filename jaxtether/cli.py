@@ -159,7 +159,8 @@ def run_mission(mission, out, paper: str = "", progress: bool = False) -> dict:
     if paper:
         sentence += f"The paper: {paper}. "
     sentence += (
-        f"Solver: {summary['num_steps']} steps ({summary['num_rejected_steps']} rejected), "
+        f"Solver: {mission.simulation['solver']}, {summary['num_steps']} steps "
+        f"({summary['num_rejected_steps']} rejected), "
         f"{wall:.1f} s wall time including compilation. Wrote {files}."
     )
     print(sentence)
