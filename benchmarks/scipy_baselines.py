@@ -42,6 +42,7 @@ import scipy  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import jaxtether as jt  # noqa: E402
+from jaxtether.solvers import ClassicalRungeKutta  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy_equations  # noqa: E402
@@ -260,6 +261,13 @@ def main(argv=None):
         help="tolerances (rtol = atol) for diffrax and SciPy + Numba (default: %(default)s)",
     )
     parser.add_argument(
+        "--rk4-rtols",
+        type=float,
+        nargs="*",
+        default=[1e-2, 1e-3],
+        help="tolerances for jaxtether with solver rk4 (default: %(default)s)",
+    )
+    parser.add_argument(
         "--numpy-rtols",
         type=float,
         nargs="+",
@@ -303,16 +311,22 @@ def main(argv=None):
         print(row, flush=True)
 
     rtols = sorted(arguments.rtols, reverse=True)
-    for rtol in rtols:
-        wall, result, runs = median_wall(lambda rtol=rtol: simulate(system, orbit, law, rtol))
+    # Dopri8: 14 stages, first same as last, 13 new evaluations per step; the classical
+    # pair (`simulation.solver = "rk4"`, docs/integrators.md): 4.
+    runs_of_ours = [("Dopri8", None, 13, rtol) for rtol in rtols] + [
+        ("rk4", ClassicalRungeKutta(), 4, rtol) for rtol in sorted(arguments.rk4_rtols)[::-1]
+    ]
+    for method, solver, per_step, rtol in runs_of_ours:
+        wall, result, runs = median_wall(
+            lambda rtol=rtol, solver=solver: simulate(system, orbit, law, rtol, solver=solver)
+        )
         record(
             dict(
-                library="diffrax (jaxtether.simulate)",
+                library=f"diffrax (jaxtether.simulate, {method})",
                 rhs="JAX (XLA)",
-                method="Dopri8",
+                method=method,
                 rtol=rtol,
-                # Dopri8: 13 stages, first same as last: 12 new evaluations per step.
-                evaluations=12 * int(result.num_steps),
+                evaluations=per_step * int(result.num_steps),
                 steps=int(result.num_steps),
                 wall_s=wall,
                 runs=runs,
@@ -410,7 +424,7 @@ def main(argv=None):
         print(
             f"At equal accuracy (pitch error < {ACCURACY_DEG:g} deg): SciPy + {name} at rtol "
             f"{theirs['rtol']:.0e} ({theirs['wall_s']:.3f} s, {theirs['pitch_error_deg']:.1e} deg)"
-            f" vs diffrax at rtol {ours['rtol']:.0e} ({ours['wall_s']:.3f} s, "
+            f" vs diffrax {ours['method']} at rtol {ours['rtol']:.0e} ({ours['wall_s']:.3f} s, "
             f"{ours['pitch_error_deg']:.1e} deg): ratio SciPy / diffrax = {ratio:.2f}"
         )
     print()
