@@ -112,6 +112,12 @@ def script_section(script, *options):
         return json.loads(path.read_text())
 
 
+EVALUATIONS_PER_STEP = {"dopri8": 13, "rk4": 4}
+"""New evaluations of the vector field per step (first same as last): diffrax's Dopri8 has
+14 stages, the classical pair 5 (docs/integrators.md, eq. I2); counted with a host
+callback on a small problem."""
+
+
 def fastest_below(rows, threshold=1e-3):
     """The fastest of `rows` whose pitch error is below `threshold` (deg), or None."""
     accurate = [row for row in rows if row["pitch_error_deg"] < threshold]

@@ -15,12 +15,12 @@ import argparse
 import diffrax
 import jax
 import numpy as np
+from common import EVALUATIONS_PER_STEP
 
 import jaxtether as jt
 from jaxtether import cases
 from jaxtether.io.mission import with_overrides
 
-EVALUATIONS_PER_STEP = {"dopri8": 13, "rk4": 4}
 RUNS = (
     ("dopri8", 1e-2),
     ("rk4", 1e-2),

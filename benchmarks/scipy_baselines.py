@@ -46,6 +46,7 @@ from jaxtether.solvers import ClassicalRungeKutta  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy_equations  # noqa: E402
+from common import EVALUATIONS_PER_STEP  # noqa: E402
 from rhs_speed import _looped, _state  # noqa: E402
 
 ORBITS = 6
@@ -311,12 +312,11 @@ def main(argv=None):
         print(row, flush=True)
 
     rtols = sorted(arguments.rtols, reverse=True)
-    # Dopri8: 14 stages, first same as last, 13 new evaluations per step; the classical
-    # pair (`simulation.solver = "rk4"`, docs/integrators.md): 4.
-    runs_of_ours = [("Dopri8", None, 13, rtol) for rtol in rtols] + [
-        ("rk4", ClassicalRungeKutta(), 4, rtol) for rtol in sorted(arguments.rk4_rtols)[::-1]
+    # Dopri8 (the default), then the classical pair (`simulation.solver = "rk4"`).
+    runs_of_ours = [("Dopri8", None, rtol) for rtol in rtols] + [
+        ("rk4", ClassicalRungeKutta(), rtol) for rtol in sorted(arguments.rk4_rtols)[::-1]
     ]
-    for method, solver, per_step, rtol in runs_of_ours:
+    for method, solver, rtol in runs_of_ours:
         wall, result, runs = median_wall(
             lambda rtol=rtol, solver=solver: simulate(system, orbit, law, rtol, solver=solver)
         )
@@ -326,7 +326,7 @@ def main(argv=None):
                 rhs="JAX (XLA)",
                 method=method,
                 rtol=rtol,
-                evaluations=per_step * int(result.num_steps),
+                evaluations=EVALUATIONS_PER_STEP[method.lower()] * int(result.num_steps),
                 steps=int(result.num_steps),
                 wall_s=wall,
                 runs=runs,

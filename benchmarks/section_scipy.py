@@ -5,7 +5,15 @@ import time
 import diffrax
 import jax
 import numpy as np
-from common import NUM_SAVES, errors, fastest_below, fig2a_setup, run_solve, timed
+from common import (
+    EVALUATIONS_PER_STEP,
+    NUM_SAVES,
+    errors,
+    fastest_below,
+    fig2a_setup,
+    run_solve,
+    timed,
+)
 
 import jaxtether as jt
 from jaxtether import cases
@@ -34,9 +42,6 @@ DIFFRAX_RUNS = (
 # which the step is bounded by stability (docs/integrators.md).
 DRAG_SCIPY_RUNS = (("DOP853", 1e-3), ("DOP853", 1e-6))
 DRAG_DIFFRAX_RUNS = (("Dopri8", 1e-2), ("Dopri8", 1e-3), ("Dopri8", 1e-6), ("rk4", 1e-2))
-# Evaluations of the vector field per step (first same as last): Dopri8 has 14 stages,
-# the classical method 5 (docs/integrators.md, eq. I2).
-EVALUATIONS_PER_STEP = {"Dopri8": 13, "rk4": 4}
 
 
 def scipy_problem(model, initial_state):
@@ -112,7 +117,7 @@ def _scipy_case(model, initial_state, duration, scipy_runs, diffrax_runs):
                 library="diffrax",
                 method=method,
                 rtol=rtol,
-                evaluations=EVALUATIONS_PER_STEP[method] * int(result.num_steps),
+                evaluations=EVALUATIONS_PER_STEP[method.lower()] * int(result.num_steps),
                 wall_s=wall,
                 pitch_error_deg=errors(result, reference)[0],
             )
