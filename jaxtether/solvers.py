@@ -4,7 +4,7 @@
 that reuses its first-same-as-last stage for step control (docs/integrators.md, eqs.
 I1-I4). It exists for the loose tolerances at which the modal system's step is bounded by
 the stability of its fastest oscillation rather than by accuracy: per evaluation of the
-vector field it steps 2.1x as far along the imaginary axis as Dopri8 (eq. I5), which
+vector field it steps 2.5x as far along the imaginary axis as Dopri8 (eq. I5), which
 `docs/benchmarks.md` ("Solver choice") measures as the faster run at a pitch error below
 1e-3 deg. At tight tolerances Dopri8's eighth order wins; it stays the default.
 """
