@@ -25,7 +25,7 @@ from ..io.mission import (
     with_num_modes,
     with_overrides,
 )
-from ..solvers import SOLVERS
+from ..solvers import solver_named
 from .distributions import AbstractDistribution, from_config
 from .sampling import check_uncertainties
 
@@ -169,8 +169,8 @@ class MonteCarloConfig:
             mission = with_num_modes(mission, self.num_modes)
         if self.num_saves is not None and self.num_saves != mission.simulation["num_saves"]:
             mission = with_overrides(mission, {"simulation.num_saves": self.num_saves})
-        if self.solver is not None and self.solver not in SOLVERS:
-            raise ValueError(f"solver = {self.solver!r}; use one of {', '.join(SOLVERS)}.")
+        if self.solver is not None:
+            solver_named(self.solver)  # a ValueError naming the known solvers
         if self.solver is not None and self.solver != mission.simulation["solver"]:
             mission = with_overrides(mission, {"simulation.solver": self.solver})
         object.__setattr__(self, "mission", mission)

@@ -41,7 +41,7 @@ from ..control import AbstractFeedbackLaw, TrackingLaw
 from ..deployment import CombinationLaw, ExponentialLaw, UniformLaw
 from ..io import safety
 from ..io.mission import Mission, MissionError, resolve_mission, validate, with_overrides
-from ..solvers import SOLVERS, solver_named
+from ..solvers import solver_named
 from . import objectives as terms
 from .loop import MODES, DeploymentProblem
 from .parametrisation import (
@@ -266,10 +266,10 @@ def _fidelity(mission: Mission, section: dict, defaults: dict, name: str) -> Mis
             allowed="10 .. 1e8",
         )
     if "solver" in values:
-        if values["solver"] not in SOLVERS:
-            raise ConfigError(
-                f"{name}.solver = {values['solver']!r}: unknown; use one of {', '.join(SOLVERS)}."
-            )
+        try:
+            solver_named(values["solver"])
+        except ValueError as error:
+            raise ConfigError(f"{name}.{error}") from error
         overrides["simulation.solver"] = values["solver"]
     try:
         return with_overrides(mission, overrides)
