@@ -45,9 +45,9 @@ def render(data) -> list[str]:
         "The Dask figure is a LocalCluster of two single-threaded worker processes on "
         "this 2-core machine, each running whole vmapped chunks (compile excluded: each "
         "worker ran one chunk first). The two host devices are one process whose batch "
-        "`jax.shard_map` splits in two (`jaxtether montecarlo --devices 2`, with "
-        "`XLA_FLAGS=--xla_force_host_platform_device_count=2`), measured in a "
-        "subprocess started with that flag.",
+        "`jax.shard_map` splits in two (`jaxtether montecarlo --devices 2`, which makes "
+        "the two host devices itself), measured in a subprocess started with "
+        "`XLA_FLAGS=--xla_force_host_platform_device_count=2`, the same two devices.",
         "",
     ]
     return lines

@@ -1,4 +1,5 @@
-"""Process set-up shared by every command: equinox's error mode and JAX's compilation cache.
+"""Process set-up shared by every command: equinox's error mode, JAX's compilation cache
+and, for `jaxtether montecarlo --devices K`, the host devices.
 
 Every command line (`jaxtether reproduce`, `run`, `montecarlo`, `optimise`) calls
 `configure` once, first thing, before it imports the simulation stack: so this module
@@ -62,6 +63,33 @@ def enable_compilation_cache(directory: str | os.PathLike | None = None) -> path
     # Cache every compilation: the solve's compile is seconds, the lookup milliseconds.
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return path
+
+
+HOST_DEVICE_FLAG = "--xla_force_host_platform_device_count"
+
+
+def request_host_devices(count: int) -> bool:
+    """Ask JAX for `count` CPU (host) devices, before it starts, so that a batch can be
+    split over the cores of one process (`jaxtether montecarlo --devices K`).
+
+    JAX makes its CPU devices once, at its first operation, from its public option
+    `jax_num_cpu_devices` (or from `XLA_FLAGS=--xla_force_host_platform_device_count=K`);
+    by default it makes one, whatever the number of cores. **Returns** whether the
+    request was made: `False` for `count <= 1`, when `XLA_FLAGS` already names a count
+    (the user's choice stands), or when JAX has already started in this process (a Python
+    session that calls a command's `main` after using JAX; then the devices are what they
+    are, and `jaxtether.montecarlo.runner.local_mesh` refuses a count it does not see).
+    Other platforms' devices (GPUs) are not affected.
+    """
+    if count <= 1 or HOST_DEVICE_FLAG in os.environ.get("XLA_FLAGS", ""):
+        return False
+    import jax
+
+    try:
+        jax.config.update("jax_num_cpu_devices", count)
+    except RuntimeError:  # JAX has started: its devices are fixed
+        return False
+    return True
 
 
 def configure(cache: bool = True, directory: str | os.PathLike | None = None) -> None:

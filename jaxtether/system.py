@@ -1,5 +1,6 @@
 """End bodies and tether: the fixed physical description of the system."""
 
+import types
 from typing import Any
 
 import equinox as eqx
@@ -12,6 +13,22 @@ from . import _validation
 # Kevlar 49 density (kg/m^3), DuPont Kevlar technical guide, used to turn the paper's
 # line density into a tether diameter.
 _KEVLAR_DENSITY = 1440.0
+
+_PAPER_LINE_DENSITY = 1.5e-3
+SHUTTLE_SUBSATELLITE = types.MappingProxyType(
+    dict(
+        shuttle_mass=2.0e5,
+        subsatellite_mass=150.0,
+        line_density=_PAPER_LINE_DENSITY,
+        axial_stiffness=5.0e4,
+        tether_diameter=float(np.sqrt(4.0 * _PAPER_LINE_DENSITY / (np.pi * _KEVLAR_DENSITY))),
+        subsatellite_drag_area=float(np.pi * 0.5**2),
+    )
+)
+"""The paper's Shuttle/subsatellite parameters in SI units (`TetherSystem.shuttle_subsatellite`
+says where each comes from), as plain floats: reading them builds no array, so a module
+can take defaults from them at import without starting JAX (whose CPU devices are fixed
+when it starts, `jaxtether.runtime.request_host_devices`)."""
 
 
 class TetherSystem(eqx.Module):
@@ -147,16 +164,8 @@ class TetherSystem(eqx.Module):
         lists the sources. The strain is the paper's single uniform one unless
         `axial_strain="quasi-static"` is passed.
         """
-        line_density = 1.5e-3
         parameters: dict[str, Any] = dict(
-            shuttle_mass=2.0e5,
-            subsatellite_mass=150.0,
-            line_density=line_density,
-            axial_stiffness=5.0e4,
-            tether_diameter=float(np.sqrt(4.0 * line_density / (np.pi * _KEVLAR_DENSITY))),
-            subsatellite_drag_area=float(np.pi * 0.5**2),
-            num_modes=num_modes,
-            axial_strain="uniform",
+            SHUTTLE_SUBSATELLITE, num_modes=num_modes, axial_strain="uniform"
         )
         parameters.update(overrides)
         return cls(**parameters)

@@ -327,15 +327,31 @@ def test_chunk_size_does_not_change_results(reference, tmp_path):
 
 
 @pytest.mark.slow
+def _assert_same_runs_to_roundoff(other, expected):
+    """The same runs, integrated by another XLA program (another vectorisation).
+
+    The runs that finished agree to round-off amplified by their ~1000 steps (1e-9
+    relative), not bitwise. The same runs fail (max_steps), with the same inputs; their
+    extremes are not compared: a run that hits max_steps stops where its step budget
+    ends, round-off moves that time, and with it the saved points its extremes are taken
+    over (peak pitch 1.32 against 1.50 deg for one run, measured).
+    """
+    assert (other["succeeded"] == expected["succeeded"]).all()
+    finished = expected["succeeded"].to_numpy()
+    pd.testing.assert_frame_equal(
+        other[finished].drop(columns=["num_steps"]).reset_index(drop=True),
+        expected[finished].drop(columns=["num_steps"]).reset_index(drop=True),
+        rtol=1e-9,
+    )
+    inputs = [column for column in expected.columns if column.startswith("input_")]
+    pd.testing.assert_frame_equal(other[inputs], expected[inputs])
+
+
 def test_vmap_width_changes_only_roundoff(reference, tmp_path):
     _, summary = reference
-    # A vmap of 64 runs is another XLA program (another vectorisation) than one of 16:
-    # the runs agree to round-off, amplified by the ~1000 steps, not bitwise.
+    # A vmap of 64 runs is another XLA program (another vectorisation) than one of 16.
     other = run_montecarlo(_config(batch_size=64, chunk_size=64), tmp_path, progress=False)
-    pd.testing.assert_frame_equal(
-        other.drop(columns=["num_steps"]), summary.drop(columns=["num_steps"]), rtol=1e-9
-    )
-    assert (other["succeeded"] == summary["succeeded"]).all()
+    _assert_same_runs_to_roundoff(other, summary)
 
 
 def test_interrupted_run_resumes_to_the_same_results(reference, tmp_path):
@@ -394,9 +410,9 @@ def _run_on_local_cluster(tmp_path):
     return summary
 
 
-# The command, in a process with K host devices (`XLA_FLAGS` must say so before JAX
-# starts, hence a subprocess); it prints how many batches the sharded program ran, so
-# that a silent fall-back to one device (or to one run at a time) fails the test.
+# The command in a fresh process, where it can still ask JAX for K host devices before
+# JAX starts (hence a subprocess); it prints how many batches the sharded program ran,
+# so that a silent fall-back to one device (or to one run at a time) fails the test.
 _DEVICES_SCRIPT = """
 import sys
 from jaxtether.montecarlo import command, runner
@@ -413,50 +429,55 @@ sys.exit(status)
 """
 
 
-def _study_on_host_devices(study, out, devices):
+def _study_on_host_devices(study, out, devices, flags: bool):
+    """`--devices devices`; with `flags`, the host devices named in `XLA_FLAGS` too,
+    else an environment without any, where the command has to make them itself."""
     import os
     import subprocess
     import sys
 
     environment = dict(os.environ)
-    environment["XLA_FLAGS"] = (
-        environment.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={devices}"
-    )
+    kept = [
+        flag
+        for flag in environment.get("XLA_FLAGS", "").split()
+        if not flag.startswith("--xla_force_host_platform_device_count")
+    ]
+    if flags:
+        kept.append(f"--xla_force_host_platform_device_count={devices}")
+    environment["XLA_FLAGS"] = " ".join(kept)
     command = [sys.executable, "-c", _DEVICES_SCRIPT, str(study), "--out", str(out)]
     command += ["--devices", str(devices), "--no-progress"]
     return subprocess.run(command, capture_output=True, text=True, env=environment)
 
 
 def test_two_local_devices_give_the_same_runs(reference, study_directory, tmp_path):
-    """`--devices 2` splits each batch of 16 over two host devices (`jax.shard_map`).
+    """`--devices 2` splits each batch of 16 over two host devices (`jax.shard_map`),
+    which the command makes itself (no `XLA_FLAGS`).
 
     The study is the first chunk of the reference (its 16 runs, the same draws: a run's
     draws depend on its index alone). Each device vectorises 8 runs where the reference
-    vectorises 16, another XLA program, so the runs agree to round-off amplified by
-    their ~1000 steps, the 1e-9 of `test_vmap_width_changes_only_roundoff`, not
-    bitwise; the failures (max_steps) are the same runs.
+    vectorises 16, another XLA program, so the runs agree to round-off, as in
+    `test_vmap_width_changes_only_roundoff`.
     """
     study = study_directory / "two_devices.toml"
     study.write_text(TOML.replace("num_runs = 64", "num_runs = 16"))
-    process = _study_on_host_devices(study, tmp_path / "out", 2)
+    process = _study_on_host_devices(study, tmp_path / "out", 2, flags=False)
     assert process.returncode == 0, process.stderr
     assert "sharded batches: 1" in process.stdout  # the one batch of 16, on both devices
     _, summary = reference
     other = pd.read_parquet(tmp_path / "out" / "summary.parquet")
     expected = summary.iloc[:16].reset_index(drop=True)
     assert other["succeeded"].any() and not other["succeeded"].all()  # both kinds of run
-    assert (other["succeeded"] == expected["succeeded"]).all()
-    pd.testing.assert_frame_equal(
-        other.drop(columns=["num_steps"]), expected.drop(columns=["num_steps"]), rtol=1e-9
-    )
+    _assert_same_runs_to_roundoff(other, expected)
 
 
 def test_devices_the_batch_does_not_split_over_are_refused(study_directory, tmp_path):
-    # 16 runs per batch over 3 devices: one line and exit 2 before any run (and before
-    # anything is compiled); in this process, with one device, 2 devices are refused.
+    # 16 runs per batch over 3 devices (named in XLA_FLAGS, which the command keeps):
+    # one line and exit 2 before any run (and before anything is compiled); in this
+    # process, where JAX has started with one device, 2 devices are refused.
     study = study_directory / "three_devices.toml"
     study.write_text(TOML.replace("num_runs = 64", "num_runs = 16"))
-    process = _study_on_host_devices(study, tmp_path / "a", 3)
+    process = _study_on_host_devices(study, tmp_path / "a", 3, flags=True)
     assert process.returncode == 2
     assert "batch_size = 16 does not split over devices = 3" in process.stderr
     assert "Traceback" not in process.stderr
@@ -464,6 +485,21 @@ def test_devices_the_batch_does_not_split_over_are_refused(study_directory, tmp_
     with pytest.raises(ValueError, match="JAX sees 1 local device"):
         run_montecarlo(_config(), tmp_path / "b", devices=2, progress=False)
     assert not (tmp_path / "b").exists()
+
+
+def test_host_devices_are_not_requested_once_jax_has_started():
+    # `jaxtether.runtime.request_host_devices` sets JAX's jax_num_cpu_devices, which JAX
+    # refuses (RuntimeError) once it has started, as it has in this process: the request
+    # must decline without an error and leave JAX's devices as they are, so that a
+    # command's `main` called from a Python session still runs (and `local_mesh` then
+    # refuses the devices it does not see, as above).
+    import jax
+
+    from jaxtether import runtime
+
+    before = len(jax.devices("cpu"))
+    assert runtime.request_host_devices(before + 1) is False
+    assert len(jax.devices("cpu")) == before
 
 
 def test_resume_refuses_another_study(reference, tmp_path):

@@ -32,7 +32,7 @@ from ..deployment import (
 from ..orbit import KeplerOrbit
 from ..solvers import DEFAULT_SOLVER, SOLVERS, solver_named
 from ..state import TetherState
-from ..system import TetherSystem
+from ..system import SHUTTLE_SUBSATELLITE, TetherSystem
 
 
 class MissionError(ValueError):
@@ -64,8 +64,9 @@ def _nonnegative(value) -> bool:
 
 
 NUMBER = (int, float)
-# Defaults of [system] are the paper's Shuttle/subsatellite preset.
-_PRESET = TetherSystem.shuttle_subsatellite()
+# Defaults of [system] are the paper's Shuttle/subsatellite preset (plain floats: no
+# array is built at import, which would start JAX).
+_PRESET = SHUTTLE_SUBSATELLITE
 PRESCRIBED_LAW_TYPES = ("uniform", "exponential", "combination", "fixed", "chebyshev_rate")
 FEEDBACK_LAW_TYPES = ("tracking", "rupp_tension")
 LAW_TYPES = PRESCRIBED_LAW_TYPES + FEEDBACK_LAW_TYPES
@@ -112,11 +113,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "line_density_kg_per_m": Key(NUMBER, default=1.5e-3, check=_positive, allowed="> 0"),
         "axial_stiffness_N": Key(NUMBER, default=5.0e4, check=_positive, allowed="> 0", doc="EA"),
         "tether_diameter_m": Key(
-            NUMBER, default=float(_PRESET.tether_diameter), check=_positive, allowed="> 0"
+            NUMBER, default=_PRESET["tether_diameter"], check=_positive, allowed="> 0"
         ),
         "subsatellite_drag_area_m2": Key(
             NUMBER,
-            default=float(_PRESET.subsatellite_drag_area),
+            default=_PRESET["subsatellite_drag_area"],
             check=_nonnegative,
             allowed=">= 0",
         ),

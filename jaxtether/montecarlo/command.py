@@ -36,8 +36,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         "--devices",
         type=int,
         default=1,
-        help="local JAX devices per chunk (CPU: needs XLA_FLAGS="
-        "--xla_force_host_platform_device_count=K)",
+        help="local JAX devices each batch is split over (default 1); on CPU this process "
+        "makes K host devices (at most one per core pays)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     if standalone:
@@ -52,6 +52,10 @@ def run(arguments) -> int:
 
     The caller sets up the process first (`jaxtether.runtime.configure`).
     """
+    if arguments.backend == "local":
+        # Before anything starts JAX (loading the config makes arrays): its CPU devices
+        # are made once, at its first operation.
+        runtime.request_host_devices(arguments.devices)
     from .config import load_config
     from .report import write_report
     from .study import run_montecarlo, study_mesh

@@ -429,15 +429,19 @@ def simulate_chunk(config: MonteCarloConfig, chunk: int, mesh=None):
 def local_mesh(devices: int | None):
     """A 1-D mesh (axis `"runs"`) over `devices` local JAX devices, or `None` for one.
 
-    On CPU, several host devices exist only if `XLA_FLAGS` holds
-    `--xla_force_host_platform_device_count=K` before JAX starts.
+    On CPU, several host devices exist only if JAX was asked for them before it started:
+    `jaxtether montecarlo --devices K` does so (`jaxtether.runtime.request_host_devices`);
+    in Python, `jax.config.update("jax_num_cpu_devices", K)` right after `import jax`, or
+    `XLA_FLAGS=--xla_force_host_platform_device_count=K` in the environment.
     """
     available = jax.local_devices()
     count = len(available) if devices is None else devices
     if count > len(available):
         raise ValueError(
-            f"devices = {count} but JAX sees {len(available)} local device(s); on CPU set "
-            f"XLA_FLAGS=--xla_force_host_platform_device_count={count} before starting."
+            f"devices = {count} but JAX sees {len(available)} local device(s); on CPU ask "
+            f"for them before JAX starts: jax.config.update('jax_num_cpu_devices', {count})"
+            f" right after importing jax, or XLA_FLAGS=--xla_force_host_platform_device_count"
+            f"={count} (the jaxtether montecarlo command does this for --devices itself)."
         )
     if count <= 1:
         return None
