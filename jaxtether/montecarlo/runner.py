@@ -431,8 +431,8 @@ def local_mesh(devices: int | None):
 
     On CPU, several host devices exist only if JAX was asked for them before it started:
     `jaxtether montecarlo --devices K` does so (`jaxtether.runtime.request_host_devices`);
-    in Python, `jax.config.update("jax_num_cpu_devices", K)` right after `import jax`, or
-    `XLA_FLAGS=--xla_force_host_platform_device_count=K` in the environment.
+    in Python, `jax.config.update("jax_num_cpu_devices", K)` before the first JAX array is
+    made, or `XLA_FLAGS=--xla_force_host_platform_device_count=K` in the environment.
     """
     available = jax.local_devices()
     count = len(available) if devices is None else devices
@@ -440,7 +440,7 @@ def local_mesh(devices: int | None):
         raise ValueError(
             f"devices = {count} but JAX sees {len(available)} local device(s); on CPU ask "
             f"for them before JAX starts: jax.config.update('jax_num_cpu_devices', {count})"
-            f" right after importing jax, or XLA_FLAGS=--xla_force_host_platform_device_count"
+            f" before any JAX array is made, or XLA_FLAGS=--xla_force_host_platform_device_count"
             f"={count} (the jaxtether montecarlo command does this for --devices itself)."
         )
     if count <= 1:
