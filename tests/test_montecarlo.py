@@ -334,7 +334,8 @@ def _assert_same_runs_to_roundoff(other, expected):
     relative), not bitwise. The same runs fail (max_steps), with the same inputs; their
     extremes are not compared: a run that hits max_steps stops where its step budget
     ends, round-off moves that time, and with it the saved points its extremes are taken
-    over (peak pitch 1.32 against 1.50 deg for one run, measured).
+    over (one run's peak pitch moved from 1.50 to 1.32 deg under a round-off change
+    of the orbit, measured).
     """
     assert (other["succeeded"] == expected["succeeded"]).all()
     finished = expected["succeeded"].to_numpy()
