@@ -198,13 +198,15 @@ def test_saturations_are_respected():
 # -- gradients of closed-loop objectives ---------------------------------------------
 
 
-def _jacobian_against_central_differences(objective, gains):
+def _jacobian_against_central_differences(objective, gains, relative_steps=None):
     """Forward-mode Jacobian of `objective`, checked column by column against central
-    differences with a step of 1e-4 of each gain (tolerances: the callers' comments)."""
+    differences with a step of `relative_steps[i]` (default 1e-4) of each gain
+    (tolerances: the callers' comments)."""
     jacobian = np.asarray(eqx.filter_jit(jax.jacfwd(objective))(gains))
     compiled = eqx.filter_jit(objective)
     for index in range(gains.shape[0]):
-        step = 1e-4 * float(gains[index])
+        relative = 1e-4 if relative_steps is None else relative_steps[index]
+        step = relative * float(gains[index])
         up = compiled(gains.at[index].add(step))
         down = compiled(gains.at[index].add(-step))
         central = np.asarray((up - down) / (2 * step))
@@ -449,7 +451,11 @@ def _axial_decay(damping_ratio):
 def test_axial_damping_gradient_against_central_differences():
     # d/d(zeta, k_v) of the strain's mean-square swing and the final rate over 40 s of
     # the held 2 km tether of `_axial_decay` (N = 0), forward mode against central
-    # differences (h = 1e-4 relative, rtol 1e-11): errors about 1e-7, so 1e-5.
+    # differences (rtol 1e-11): errors about 1e-7, so 1e-5. The rate gain k_v moves the
+    # swing little (d/dk_v = 4.0e-5 against -2.7e-2 for zeta), so a step of 1e-4 of k_v
+    # leaves the solver's noise divided by the step: 2.4e-5 relative measured, and
+    # -1.4e-5 at 1e-5; with a step of 1e-2 of k_v the difference is 1e-7 .. 5e-7 at
+    # rtol 1e-11 .. 1e-13, while forward mode is the same to 9 digits at all three.
     system = _system()
     law = TrackingLaw(jt.FixedLength(2e3), OMEGA, length_gain=4.0, rate_gain=3.0)
     static = float(ClosedLoopModel(system, ORBIT, law).static_strain(0.0))
@@ -470,7 +476,9 @@ def test_axial_damping_gradient_against_central_differences():
         swing = (result.strain - static) / static
         return jnp.stack([jnp.mean(swing**2), result.length_rate[-1]])
 
-    jacobian = _jacobian_against_central_differences(objective, jnp.array([0.3, 3.0]))
+    jacobian = _jacobian_against_central_differences(
+        objective, jnp.array([0.3, 3.0]), relative_steps=(1e-4, 1e-2)
+    )
     assert jacobian[0, 0] < 0  # more damping, less swing
 
 
