@@ -15,12 +15,13 @@ from jaxtyping import Array, ArrayLike, Float
 from . import _validation
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_GRAVITATIONAL_PARAMETER
 
-# Newton iterations for Kepler's equation from the starting guess E = M + e sin M, unrolled
-# (a fixed count, no loop: under `jax.vmap` one fused elementwise kernel). Convergence is
-# quadratic; six iterations reach round-off for e <= 0.9 (tests/test_orbit.py checks the
-# residual |E - e sin E - M| < 1e-14 rad on a grid of M for e = 0, 1e-3, 0.1, 0.5, 0.9). For
-# a circular orbit the guess is exact and every step returns E = M unchanged.
-_KEPLER_ITERATIONS = 6
+# Kepler's equation is solved without iteration by Markley's method (F. L. Markley,
+# "Kepler equation solver", Celestial Mechanics and Dynamical Astronomy 63, 101-111,
+# 1995): a cubic starter from a Pade approximant of sin E, then one fifth-order
+# correction (docs/physics.md, eqs. O1-O3). No loop and a fixed count of operations, so
+# that it vectorises; one sine-cosine pair where six Newton steps needed six; round-off
+# (tests/test_orbit.py checks the residual |E - e sin E - M| < 1e-14 rad for e = 0 ..
+# 0.9999, where the Newton steps left 5e-7 rad at e = 0.99).
 
 
 class OrbitState(eqx.Module):
@@ -44,18 +45,33 @@ class OrbitState(eqx.Module):
 
 
 def _solve_kepler(mean_anomaly, eccentricity):
-    """Eccentric anomaly E from E - e sin E = M, differentiable in M and e.
+    """Eccentric anomaly E from E - e sin E = M, for |M| <= pi, differentiable in M and e.
 
-    The iterations run on stopped gradients; one final Newton step on live values makes
-    the derivatives those of the implicit function, dE/dM = 1 / (1 - e cos E).
+    Markley's starter and fifth-order correction (eqs. O1-O3) run on stopped gradients;
+    one final Newton step on live values makes the derivatives those of the implicit
+    function, dE/dM = 1 / (1 - e cos E). For a circular orbit every step returns E = M
+    exactly.
     """
-    m_stop = jax.lax.stop_gradient(mean_anomaly)
-    e_stop = jax.lax.stop_gradient(eccentricity)
-    anomaly = m_stop + e_stop * jnp.sin(m_stop)
-    for _ in range(_KEPLER_ITERATIONS):
-        residual = anomaly - e_stop * jnp.sin(anomaly) - m_stop
-        anomaly = anomaly - residual / (1.0 - e_stop * jnp.cos(anomaly))
-    anomaly = jax.lax.stop_gradient(anomaly)
+    m = jax.lax.stop_gradient(mean_anomaly)
+    e = jax.lax.stop_gradient(eccentricity)
+    # (O1): the starter, a root of the cubic from the Pade form of sin E.
+    alpha = (3.0 * jnp.pi**2 + 1.6 * jnp.pi * (jnp.pi - jnp.abs(m)) / (1.0 + e)) / (jnp.pi**2 - 6.0)
+    d = 3.0 * (1.0 - e) + alpha * e
+    q = 2.0 * alpha * d * (1.0 - e) - m**2
+    r = 3.0 * alpha * d * (d - 1.0 + e) * m + m**3
+    w = (jnp.abs(r) + jnp.sqrt(q**3 + r**2)) ** (2.0 / 3.0)
+    anomaly = (2.0 * r * w / (w**2 + w * q + q**2) + m) / d
+    # (O2): the correction of fifth order, from the derivatives f0 .. f4 of
+    # f(E) = E - e sin E - M at the starter (f4 = -f2).
+    f2 = e * jnp.sin(anomaly)
+    f3 = e * jnp.cos(anomaly)
+    f0 = anomaly - f2 - m
+    f1 = 1.0 - f3
+    delta3 = -f0 / (f1 - 0.5 * f0 * f2 / f1)
+    delta4 = -f0 / (f1 + 0.5 * delta3 * f2 + delta3**2 * f3 / 6.0)
+    delta5 = -f0 / (f1 + 0.5 * delta4 * f2 + delta4**2 * f3 / 6.0 - delta4**3 * f2 / 24.0)
+    anomaly = jax.lax.stop_gradient(anomaly + delta5)
+    # (O3): one Newton step on live values, for the derivatives.
     residual = anomaly - eccentricity * jnp.sin(anomaly) - mean_anomaly
     return anomaly - residual / (1.0 - eccentricity * jnp.cos(anomaly))
 

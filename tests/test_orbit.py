@@ -88,16 +88,17 @@ def test_invalid_orbit_raises(kwargs, match):
         jt.KeplerOrbit(**kwargs)
 
 
-@pytest.mark.parametrize("eccentricity", [0.0, 1e-3, 0.1, 0.5, 0.9])
-def test_unrolled_kepler_solve_reaches_round_off(eccentricity):
-    # The Kepler solve is a fixed count of unrolled Newton steps (no loop, so that it
-    # vectorises); this is the accuracy that count is claimed to reach: the residual of
-    # E - e sin E = M at round-off of |E| <= pi (a few 1e-16 rad; bound 1e-14), on a grid
-    # of M that includes the slow start near M = 0 for e = 0.9.
+@pytest.mark.parametrize("eccentricity", [0.0, 1e-3, 0.1, 0.5, 0.9, 0.99, 0.9999])
+def test_kepler_solve_reaches_round_off(eccentricity):
+    # The Kepler solve is closed form (Markley's starter and one fifth-order correction,
+    # no loop, so that it vectorises); this is the accuracy it is claimed to reach: the
+    # residual of E - e sin E = M at round-off of |E| <= pi (a few 1e-16 rad; bound
+    # 1e-14), on a grid of M that includes the slow start near M = 0 of the eccentric
+    # orbits. The six Newton steps used before left 5e-7 rad at e = 0.99 on this grid.
     mean = jnp.concatenate([jnp.linspace(-np.pi, np.pi, 2001), jnp.geomspace(1e-8, 1e-1, 50)])
     eccentric = jax.vmap(lambda m: _solve_kepler(m, jnp.asarray(eccentricity)))(mean)
     residual = eccentric - eccentricity * jnp.sin(eccentric) - mean
     assert float(jnp.max(jnp.abs(residual))) < 1e-14
     if eccentricity == 0.0:
-        # A circular orbit needs no solve: every Newton step returns E = M exactly.
+        # A circular orbit needs no solve: the correction returns E = M exactly.
         np.testing.assert_array_equal(eccentric, mean)
