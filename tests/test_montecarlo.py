@@ -326,7 +326,6 @@ def test_chunk_size_does_not_change_results(reference, tmp_path):
     _assert_same(other, summary)
 
 
-@pytest.mark.slow
 def _assert_same_runs_to_roundoff(other, expected):
     """The same runs, integrated by another XLA program (another vectorisation).
 
@@ -348,6 +347,7 @@ def _assert_same_runs_to_roundoff(other, expected):
     pd.testing.assert_frame_equal(other[inputs], expected[inputs])
 
 
+@pytest.mark.slow
 def test_vmap_width_changes_only_roundoff(reference, tmp_path):
     _, summary = reference
     # A vmap of 64 runs is another XLA program (another vectorisation) than one of 16.
