@@ -486,6 +486,10 @@ def test_devices_the_batch_does_not_split_over_are_refused(study_directory, tmp_
     with pytest.raises(ValueError, match="JAX sees 1 local device"):
         run_montecarlo(_config(), tmp_path / "b", devices=2, progress=False)
     assert not (tmp_path / "b").exists()
+    # No devices at all is refused too, not run on one.
+    with pytest.raises(ValueError, match="devices = 0; give 1 or more"):
+        run_montecarlo(_config(), tmp_path / "c", devices=0, progress=False)
+    assert not (tmp_path / "c").exists()
 
 
 def test_host_devices_are_not_requested_once_jax_has_started():

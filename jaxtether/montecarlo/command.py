@@ -36,8 +36,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         "--devices",
         type=int,
         default=1,
-        help="local JAX devices each batch is split over (default 1); on CPU this process "
-        "makes K host devices (at most one per core pays)",
+        help="local JAX devices each batch is split over (default 1); on CPU the command "
+        "makes K host devices (more than the cores gains nothing)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     if standalone:

@@ -33,12 +33,14 @@ class _ProgressBar:
 def study_mesh(config: MonteCarloConfig, backend: str = "local", devices: int | None = 1):
     """The device mesh that `run_montecarlo` splits each batch over (`None`: one device).
 
-    Raises `ValueError`, naming the option, for an unknown `backend`, more `devices` than
-    JAX sees, or a `config.batch_size` that does not split evenly over them; called
-    before anything is written.
+    Raises `ValueError`, naming the option, for an unknown `backend`, `devices` below 1,
+    more `devices` than JAX sees, or a `config.batch_size` that does not split evenly over
+    them; called before anything is written.
     """
     if backend not in ("local", "dask"):
         raise ValueError(f"backend = {backend!r}; use 'local' or 'dask'.")
+    if devices is not None and devices < 1:
+        raise ValueError(f"devices = {devices}; give 1 or more local devices to split over.")
     mesh = local_mesh(devices) if backend == "local" else None
     if mesh is not None and config.batch_size % mesh.size:
         raise ValueError(
