@@ -17,6 +17,10 @@ times, after compilation, the best of several calls (`--repeats`) of:
 and prints a Markdown table of each as a multiple of the forward run, with the machine
 named, plus the compile times and the largest relative difference of each gradient
 from the forward-mode one. Compare ratios, not absolute times, across machines.
+
+The repeats are interleaved (one call of each evaluation per round): this machine's speed
+drifts by up to 2-3x over minutes, and timing all the calls of one evaluation before the
+next would put the drift into the ratios.
 """
 
 import argparse
@@ -45,17 +49,26 @@ def machine() -> str:
     )
 
 
-def timed(function, repeats):
+def _call(function):
     start = time.perf_counter()
     value = jax.block_until_ready(function())
-    first = time.perf_counter() - start
-    times = []
+    return time.perf_counter() - start, value
+
+
+def timed(functions, repeats):
+    """`{name: (best, first, value)}`: the first call of each (compilation included),
+    then `repeats` rounds that call every function once, in turn."""
+    first = {name: _call(function) for name, function in functions.items()}
+    for name, (seconds, _) in first.items():
+        print(f"{name}: first call {seconds:.1f} s", flush=True)
+    best = {name: float("inf") for name in functions}
+    values = {name: value for name, (_, value) in first.items()}
     for _ in range(repeats):
-        start = time.perf_counter()
-        value = jax.block_until_ready(function())
-        times.append(time.perf_counter() - start)
-    # The best, not the median: the machine may be shared, and noise only adds time.
-    return min(times), first, value
+        for name, function in functions.items():
+            seconds, values[name] = _call(function)
+            # The best, not the median: the machine may be shared, and noise only adds time.
+            best[name] = min(best[name], seconds)
+    return {name: (best[name], first[name][0], values[name]) for name in functions}
 
 
 def main(argv=None) -> int:
@@ -121,11 +134,10 @@ def main(argv=None) -> int:
             forward_problem, start
         ),
     }
-    rows = {}
-    for name, function in cases.items():
-        best, first, value = timed(function, arguments.repeats)
-        rows[name] = dict(best_s=best, compile_and_first_s=first, value=value)
-        print(f"{name}: {best:.3f} s (first call {first:.1f} s)", flush=True)
+    rows = {
+        name: dict(best_s=best, compile_and_first_s=first, value=value)
+        for name, (best, first, value) in timed(cases, arguments.repeats).items()
+    }
 
     unit = rows["forward run (objective only)"]["best_s"]
     reference = np.asarray(rows["forward mode (jacfwd, ForwardMode)"]["value"][1])

@@ -44,6 +44,7 @@ LAYOUT = (
     "start_up.md",
     "batch",
     "gradient",
+    "gradient_state.md",  # a subsection of "Value and gradient"
     "design_cost.md",  # a subsection of "Value and gradient"
     "closed_loop_cost.md",
     "montecarlo",
@@ -144,7 +145,8 @@ def targets(stored) -> list[str]:
                 _row(
                     "value-and-gradient for (c, L1, L2)",
                     "<= 5x a forward run",
-                    f"{forward[0]['ratio']:.2f}x (forward mode)",
+                    f"{forward[0]['ratio']:.2f}x (forward mode; the ratio moves with the "
+                    "machine's state: section \"The ratio and the machine's state\")",
                 )
             )
     if "compile" in stored:

@@ -27,6 +27,7 @@ commands that measured them, as their text gives them:
   from `scipy_baselines.md`'s measurement;
 - `start_up.md`: `python benchmarks/start_up.py` (and `--against REV`);
 - `design_cost.md`: `python benchmarks/design_cost.py --reverse`;
+- `gradient_state.md`: `python benchmarks/gradient_modes.py`, at different times;
 - `closed_loop_cost.md`: `python benchmarks/closed_loop_cost.py --case fig2a --num-modes N`
   and `--case fig4 --orbits 1`;
 - `batched_rhs.md`: `python benchmarks/batch_throughput.py --compare /tmp/base --sections

@@ -20,7 +20,9 @@ def render(data) -> list[str]:
         f"`benchmarks/gradient_modes.py`: the optimisation objective for the "
         f"{arguments['law']} law's parameters, N = {arguments['num_modes']}, "
         f"{arguments['orbits']:g} orbit(s), rtol = {arguments['rtol']:g}, Dopri8; "
-        f"best of {arguments['repeats']} calls after compilation.",
+        f"best of {arguments['repeats']} interleaved rounds after compilation (one call of "
+        "each evaluation per round, so that the machine's drift in speed reaches every row "
+        "alike).",
         "",
         "| evaluation | best (s) | x forward run | compile + first call (s) | "
         "max rel. gradient difference vs forward mode |",
@@ -31,5 +33,10 @@ def render(data) -> list[str]:
             f"| {name} | {row['best_s']:.3f} | {row['ratio']:.2f} | "
             f"{row['compile_and_first_s']:.1f} | {row['gradient_difference']} |"
         )
-    lines += ["", "`jaxtether.optimise` uses forward mode (docs/optimisation.md).", ""]
+    lines += [
+        "",
+        "`jaxtether.optimise` uses forward mode unless a config asks for reverse mode"
+        " (docs/optimisation.md).",
+        "",
+    ]
     return lines
