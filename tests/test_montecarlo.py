@@ -545,6 +545,61 @@ def test_series_subset_matches_traces(reference):
     ]
 
 
+def test_summaries_over_subdivided_saves_see_between_the_saved_points(reference):
+    """`summary_subdivisions = K` takes the summaries over K times finer saves: the same
+    runs, so every extreme can only grow (a maximum or minimum over a superset of points),
+    the series at the saved points stay those of the coarse study, and the axial
+    vibration that the 21 saved points alias shows up in the smallest tension."""
+    from jaxtether.montecarlo.runner import simulate_runs
+
+    out, coarse = reference
+    config = _config(summary_subdivisions=10)
+    assert config.summary_points == 201
+    # The draws depend on the run index and the seed only, so these are the reference's
+    # runs 0..15 (one vmap batch of the same width).
+    fine, _, series = simulate_runs(config, np.arange(16))
+    both = coarse.iloc[:16]
+    # The runs themselves are the same: the saves do not move diffrax's steps.
+    np.testing.assert_array_equal(fine["num_steps"], both["num_steps"])
+    np.testing.assert_array_equal(fine["succeeded"], both["succeeded"])
+    good = both["succeeded"].to_numpy()
+    assert good.sum() >= 8, both["result"].value_counts()
+    # A superset of points: no peak can fall and no minimum rise, beyond the round-off
+    # of the dense output at times that agree to round-off (1e-12 relative is 1e3 ulp).
+    for column in ("peak_pitch_deg", "peak_B1_m", "max_strain"):
+        grown = fine[column].to_numpy()[good] - both[column].to_numpy()[good]
+        assert np.all(grown >= -1e-12 * np.abs(both[column].to_numpy()[good])), column
+    fell = both["min_tension_N"].to_numpy()[good] - fine["min_tension_N"].to_numpy()[good]
+    assert np.all(fell >= -1e-12 * np.abs(both["min_tension_N"].to_numpy()[good]))
+    # The 21 saves over 0.05 orbit lie 13 s apart, longer than the 1 km tether's axial
+    # period (2 pi sqrt(L m_b / EA) = 11 s at the median EA), which the drawn B1 excites:
+    # the finer grid finds tension troughs that the saved points step over (up to
+    # 0.034 N deeper among these runs, against the 0.6 N quasi-static tension). 0.01 N
+    # is far above round-off, which is all that a grid without the new points gives.
+    assert np.max(fell) > 0.01, fell
+    # The stored series are the saved points of the finer grid: the same states, at the
+    # same times to round-off (jnp.linspace of 201 and of 21 points), through the dense
+    # output of the same steps.
+    stored = ResultStore(out, _config()).read_series()
+    for run in range(3):
+        if not good[run]:
+            continue
+        expected = stored.loc[stored["run"] == run, "pitch_deg"].to_numpy()
+        got = series.loc[series["run"] == run, "pitch_deg"].to_numpy()
+        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_summary_subdivisions_are_part_of_the_study():
+    # A default study's fingerprint leaves the key out (studies stored before it
+    # existed still resume); any other value makes a different study.
+    assert "summary_subdivisions" not in _config().to_dict()
+    assert _config(summary_subdivisions=2).fingerprint() != _config().fingerprint()
+    with pytest.raises(ValueError, match="summary_subdivisions = 0; it must be >= 1"):
+        _config(summary_subdivisions=0)
+    with pytest.raises(ValueError, match="summary_subdivisions = 20000: the summaries would"):
+        _config(summary_subdivisions=20000)
+
+
 # -- statistics, report and command line -------------------------------------------------
 
 

@@ -69,6 +69,10 @@ DEFAULT_THRESHOLDS = {
     "peak_B1_m": [50.0, 100.0, 150.0],
 }
 
+MAX_SUMMARY_POINTS = 200_001
+"""Most points per run for the summaries (`summary_points`): a batch holds them all, at
+about `batch_size` x points x (state size + 5) floats."""
+
 DEFAULT_TRACE_POINTS = 121
 """Trace points per run when the config gives none (fewer if the mission saves fewer)."""
 
@@ -102,7 +106,16 @@ class MonteCarloConfig:
       perturb.
     - `num_modes`: $N$ if given, replacing the mission's `system.num_modes` (initial
       amplitudes truncated or padded with zeros); `num_saves`: likewise for
-      `simulation.num_saves` (summaries are taken over the saved points).
+      `simulation.num_saves` (the points of the stored series and traces).
+    - `summary_subdivisions`: each interval between two saved points is cut into this
+      many for the per-run summaries and physical flags, which are taken over the
+      `(num_saves - 1) * summary_subdivisions + 1` points of that finer grid (the series
+      keep every `summary_subdivisions`-th of them, the saved points themselves). The
+      axial vibration's period is about $2\\pi\\sqrt{L m_b / EA}$ (11 s for the paper's
+      1 km tether), far shorter than the spacing of a few hundred saves over an orbit:
+      sampled that coarsely, the smallest tension and the slack probability come out
+      too high (docs/montecarlo.md, "What the saved points miss"). Default 1 (the saved
+      points only).
     - `num_runs`, `seed`: the study; `seed` fixes every draw (`sampling.py`).
     - `uncertainties`: mapping input name -> distribution (`sampling.known_parameters`).
     - `batch_size`: runs integrated together by one `jax.vmap` (the compiled shape, and
@@ -135,6 +148,7 @@ class MonteCarloConfig:
     num_saves: int | None = None
     trace_points: int | None = None
     series_runs: int = 0
+    summary_subdivisions: int = 1
     solver: str | None = None
     thresholds: Mapping[str, list[float]] = dataclasses.field(
         default_factory=lambda: dict(DEFAULT_THRESHOLDS)
@@ -146,7 +160,14 @@ class MonteCarloConfig:
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ValueError(f"{name} = {value!r}; give a whole number.")
-        for name in ("num_runs", "seed", "batch_size", "chunk_size", "series_runs"):
+        for name in (
+            "num_runs",
+            "seed",
+            "batch_size",
+            "chunk_size",
+            "series_runs",
+            "summary_subdivisions",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{name} = {value!r}; give a whole number.")
@@ -157,6 +178,7 @@ class MonteCarloConfig:
             ("batch_size", 1),
             ("chunk_size", 1),
             ("num_saves", 2),
+            ("summary_subdivisions", 1),
         ):
             value = getattr(self, name)
             if value is not None and value < least:
@@ -189,6 +211,13 @@ class MonteCarloConfig:
                 f"trace_points = {self.trace_points}; give 2 <= trace_points <= num_saves "
                 f"= {self.num_saves}."
             )
+        if self.summary_points > MAX_SUMMARY_POINTS:
+            raise ValueError(
+                f"summary_subdivisions = {self.summary_subdivisions}: the summaries would be "
+                f"taken over {self.summary_points} points per run (num_saves = "
+                f"{self.num_saves}), more than {MAX_SUMMARY_POINTS}, which a batch holds in "
+                "memory at once; give fewer subdivisions or fewer saves."
+            )
         if not 0 <= self.series_runs <= self.num_runs:
             raise ValueError(
                 f"series_runs = {self.series_runs}; give 0 <= series_runs <= num_runs."
@@ -215,6 +244,12 @@ class MonteCarloConfig:
         """The nominal mission (with the study's `num_modes` and `num_saves`)."""
         assert isinstance(self.mission, Mission)  # resolved in __post_init__
         return self.mission
+
+    @property
+    def summary_points(self) -> int:
+        """Points per run that the summaries are taken over (the saved points and
+        `summary_subdivisions - 1` more in each interval between them)."""
+        return (self.num_saves - 1) * self.summary_subdivisions + 1
 
     @property
     def has_drag(self) -> bool:
@@ -258,6 +293,10 @@ class MonteCarloConfig:
             for field in dataclasses.fields(self)
             if field.name not in ("uncertainties", "mission")
         }
+        if self.summary_subdivisions == 1:
+            # The key's default, which studies stored before the key existed ran with:
+            # left out, so that their fingerprints, and so their resumes, still match.
+            data.pop("summary_subdivisions")
         data["mission"] = dumps_mission(self.nominal)
         data["thresholds"] = {k: list(v) for k, v in self.thresholds.items()}
         data["success"] = {k: dict(v) for k, v in self.success.items()}

@@ -158,9 +158,10 @@ def _final_rate(result: SimulationResult, model) -> Array:
     return law(result.time[-1]).rate
 
 
-def _summarise(result: SimulationResult, traces: tuple[int, ...], model):
+def _summarise(result: SimulationResult, traces: tuple[int, ...], model, subdivisions: int = 1):
     """Per-run reductions of the run of `model` (inside the compiled batch), with the
-    physical flags."""
+    physical flags, over every point of `result`; the traces at the indices `traces` and
+    the series at every `subdivisions`-th point (the study's saved points)."""
     q = result.coordinates
     finite = jnp.all(jnp.isfinite(q), axis=-1) & jnp.all(jnp.isfinite(result.velocities), axis=-1)
 
@@ -212,14 +213,29 @@ def _summarise(result: SimulationResult, traces: tuple[int, ...], model):
         in_plane_column(1): in_plane_1[index],
     }
     # The full series under the names of every other table (jaxtether.io.columns).
-    series = columns(result)
+    series = {name: values[::subdivisions] for name, values in columns(result).items()}
     return summary, trace, series
 
 
 @eqx.filter_jit
 def _run_batch(
-    model, state, inputs, duration, rtol, atol, *, num_saves, max_steps, solver, traces, offsets
+    model,
+    state,
+    inputs,
+    duration,
+    rtol,
+    atol,
+    *,
+    num_saves,
+    max_steps,
+    solver,
+    traces,
+    offsets,
+    subdivisions,
 ):
+    # The solve saves the summaries' finer grid; the saved points are every
+    # `subdivisions`-th of its points (`jnp.linspace` puts them at the same times, to
+    # round-off).
     def one(run_inputs):
         roll, out_of_plane, in_plane = offsets[1]
         run_model, run_state = apply_inputs(
@@ -235,13 +251,13 @@ def _run_batch(
             run_model,
             run_state,
             duration,
-            num_saves=num_saves,
+            num_saves=(num_saves - 1) * subdivisions + 1,
             rtol=rtol,
             atol=atol,
             max_steps=max_steps,
             solver=solver,
         )
-        return _summarise(result, traces, run_model)
+        return _summarise(result, traces, run_model, subdivisions)
 
     return jax.vmap(one)(inputs)
 
@@ -393,8 +409,9 @@ def simulate_runs(
         num_saves=config.num_saves,
         max_steps=simulation["max_steps"],
         solver=solver_named(config.solver),
-        traces=trace_indices(config),
+        traces=tuple(index * config.summary_subdivisions for index in trace_indices(config)),
         offsets=(pitch_offset(config), equilibrium_offsets(config)),
+        subdivisions=config.summary_subdivisions,
     )
     arguments = (
         model,
