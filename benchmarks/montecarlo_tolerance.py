@@ -2,8 +2,9 @@
 
 The runs are the first `--runs` of the shipped study `experiments/montecarlo_fig2a.toml`
 (Fig. 2(a), N = 2, 6 orbits, 241 saved points, its seven uncertain inputs, batches of
-16), each integrated at every fidelity of `FIDELITIES` (solver, rtol = atol on the scaled
-state) through `jaxtether.montecarlo`'s runner (`simulate_runs`, what
+16; the summaries over the saved points only, `summary_subdivisions = 1`), each
+integrated at every fidelity of `FIDELITIES` (solver, rtol = atol on the scaled state)
+through `jaxtether.montecarlo`'s runner (`simulate_runs`, what
 `jaxtether montecarlo` runs for each chunk). For each fidelity it prints
 
 - the median solver steps per run and the evaluations of the vector field per run
@@ -64,8 +65,10 @@ def main(argv=None) -> int:
                 "simulation.atol": tolerance,
             },
         )
+        # The summaries over the 241 saved points only, as the table of docs/montecarlo.md
+        # was measured (the shipped study takes them over 100 times finer points).
         configs[solver, tolerance] = dataclasses.replace(
-            study, mission=mission, solver=None, num_runs=arguments.runs
+            study, mission=mission, solver=None, num_runs=arguments.runs, summary_subdivisions=1
         )
         simulate_runs(configs[solver, tolerance], runs[: study.batch_size], mesh=mesh)  # compile
     summaries, rates = {}, {}

@@ -4,8 +4,9 @@ The physics is cut down, and every study below has the same compiled shape (vmap
 batches of 16 runs, whatever the chunk size), so the file compiles the batched
 simulation once: N = 1, 0.05 orbit of the Fig. 2(a) deployment, Tsit5, 21 saved points,
 from a mission file that the tests write (`MISSION`). The Dask cluster runs its workers
-as threads of this process to share that compilation. At the end, two tiny studies on
-other missions (drag; an eccentric inclined orbit) run from the command line.
+as threads of this process to share that compilation. One test compiles a second shape
+(the same study with `summary_subdivisions`). At the end, two tiny studies on other
+missions (drag; an eccentric inclined orbit) run from the command line.
 """
 
 import json
@@ -557,20 +558,36 @@ def test_summaries_over_subdivided_saves_see_between_the_saved_points(reference)
     assert config.summary_points == 201
     # The draws depend on the run index and the seed only, so these are the reference's
     # runs 0..15 (one vmap batch of the same width).
-    fine, _, series = simulate_runs(config, np.arange(16))
+    fine, traces, series = simulate_runs(config, np.arange(16))
     both = coarse.iloc[:16]
     # The runs themselves are the same: the saves do not move diffrax's steps.
     np.testing.assert_array_equal(fine["num_steps"], both["num_steps"])
     np.testing.assert_array_equal(fine["succeeded"], both["succeeded"])
     good = both["succeeded"].to_numpy()
     assert good.sum() >= 8, both["result"].value_counts()
-    # A superset of points: no peak can fall and no minimum rise, beyond the round-off
-    # of the dense output at times that agree to round-off (1e-12 relative is 1e3 ulp).
+
+    # A superset of points: no peak can fall and no minimum rise. The two are different
+    # XLA programs (201 against 21 saves), so their steps may differ in round-off; 1e-9
+    # relative is the bound that the file allows such programs (as for the vmap width,
+    # `_assert_same_runs_to_roundoff`), with a floor of 1e-9 N or deg or m for values
+    # near zero.
+    def allowance(values):
+        return 1e-9 * np.maximum(np.abs(values), 1.0)
+
     for column in ("peak_pitch_deg", "peak_B1_m", "max_strain"):
-        grown = fine[column].to_numpy()[good] - both[column].to_numpy()[good]
-        assert np.all(grown >= -1e-12 * np.abs(both[column].to_numpy()[good])), column
-    fell = both["min_tension_N"].to_numpy()[good] - fine["min_tension_N"].to_numpy()[good]
-    assert np.all(fell >= -1e-12 * np.abs(both["min_tension_N"].to_numpy()[good]))
+        coarse_values = both[column].to_numpy()[good]
+        grown = fine[column].to_numpy()[good] - coarse_values
+        assert np.all(grown >= -allowance(coarse_values)), column
+    coarse_tension = both["min_tension_N"].to_numpy()[good]
+    fell = coarse_tension - fine["min_tension_N"].to_numpy()[good]
+    assert np.all(fell >= -allowance(coarse_tension))
+    # The final values are the same last point of both grids.
+    np.testing.assert_allclose(
+        fine["final_pitch_deg"].to_numpy()[good],
+        both["final_pitch_deg"].to_numpy()[good],
+        rtol=1e-9,
+        atol=1e-12,
+    )
     # The 21 saves over 0.05 orbit lie 13 s apart, longer than the 1 km tether's axial
     # period (2 pi sqrt(L m_b / EA) = 11 s at the median EA), which the drawn B1 excites:
     # the finer grid finds tension troughs that the saved points step over (up to
@@ -580,13 +597,21 @@ def test_summaries_over_subdivided_saves_see_between_the_saved_points(reference)
     # The stored series are the saved points of the finer grid: the same states, at the
     # same times to round-off (jnp.linspace of 201 and of 21 points), through the dense
     # output of the same steps.
-    stored = ResultStore(out, _config()).read_series()
+    store = ResultStore(out, _config())
+    stored, stored_traces = store.read_series(), store.read_traces()
+    # Runs 0..2 (series_runs = 3) are failed runs of this study (they reach max_steps):
+    # their series hold the points they reached, the same steps in both, and no values
+    # (not finite) after; both must match, point for point.
     for run in range(3):
-        if not good[run]:
-            continue
         expected = stored.loc[stored["run"] == run, "pitch_deg"].to_numpy()
         got = series.loc[series["run"] == run, "pitch_deg"].to_numpy()
-        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+        assert len(got) == 21 and np.isfinite(got[:5]).all()
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12, equal_nan=True)
+    # And so are the traces, at every run's trace points (the same saved points).
+    for run in np.flatnonzero(good):
+        expected = stored_traces.loc[stored_traces["run"] == run, "pitch_deg"].to_numpy()
+        got = traces.loc[traces["run"] == run, "pitch_deg"].to_numpy()
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
 
 
 def test_summary_subdivisions_are_part_of_the_study():
@@ -598,6 +623,9 @@ def test_summary_subdivisions_are_part_of_the_study():
         _config(summary_subdivisions=0)
     with pytest.raises(ValueError, match="summary_subdivisions = 20000: the summaries would"):
         _config(summary_subdivisions=20000)
+    # The cap is on the finer grid only: the saved points alone may be as many as the
+    # mission format allows.
+    assert _config(num_saves=300_001).summary_points == 300_001
 
 
 # -- statistics, report and command line -------------------------------------------------

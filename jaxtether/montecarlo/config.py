@@ -119,7 +119,8 @@ class MonteCarloConfig:
     - `num_runs`, `seed`: the study; `seed` fixes every draw (`sampling.py`).
     - `uncertainties`: mapping input name -> distribution (`sampling.known_parameters`).
     - `batch_size`: runs integrated together by one `jax.vmap` (the compiled shape, and
-      the unit of memory: about `batch_size` x `num_saves` x state size floats). It
+      the unit of memory: about `batch_size` x `summary_points` x (state size + 5)
+      floats). It
       fixes the floating-point round-off of every run (XLA vectorises a batch of 16
       differently from one of 64), so it is part of the study's identity.
     - `chunk_size`: runs per stored chunk (progress, resume and Dask-task unit), a
@@ -211,7 +212,9 @@ class MonteCarloConfig:
                 f"trace_points = {self.trace_points}; give 2 <= trace_points <= num_saves "
                 f"= {self.num_saves}."
             )
-        if self.summary_points > MAX_SUMMARY_POINTS:
+        # Only a subdivided grid is capped: the saved points alone are the mission's own
+        # `num_saves`, which the mission format bounds.
+        if self.summary_subdivisions > 1 and self.summary_points > MAX_SUMMARY_POINTS:
             raise ValueError(
                 f"summary_subdivisions = {self.summary_subdivisions}: the summaries would be "
                 f"taken over {self.summary_points} points per run (num_saves = "

@@ -65,7 +65,8 @@ class ResultStore:
         """Create the directory, or check that an existing one holds the same study.
 
         **Raises:** `ValueError` if the directory belongs to a different study (other
-        inputs, seed, case, solver options or chunk size), so that a resumed run can
+        inputs, seed, case, solver options, summary subdivisions or chunk size), so that
+        a resumed run can
         never mix results, or if its `manifest.json` cannot be read.
         """
         self.chunks.mkdir(parents=True, exist_ok=True)
