@@ -39,9 +39,9 @@ zero. A dip of a fraction of a newton is a tether going briefly slack, which the
 Carlo studies report as such (column `slack`: 132 of the 1000 runs of
 docs/montecarlo.md dip below 0 N, 12 of them below -1 N), so only a tether that pushes
 harder than this is flagged: the issue's 50 m/s deployment pushes with 13 N, the Fig. 4
-retrieval with about 500 N. The bound is
-a judgement, not a material property: about 2 % of the gravity-gradient tension of a
-100 km tether, and 1.6 times the 0.6 N of a 1 km one.
+retrieval with about 500 N. The bound is a judgement, not a material property: about
+2 % of the gravity-gradient tension of a 100 km tether, and 1.6 times the 0.6 N of a
+1 km one.
 """
 MAX_ANGLE_DEG = 90.0
 """|pitch| or |roll| beyond it (deg) means the system tumbles."""

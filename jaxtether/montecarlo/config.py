@@ -120,9 +120,8 @@ class MonteCarloConfig:
     - `uncertainties`: mapping input name -> distribution (`sampling.known_parameters`).
     - `batch_size`: runs integrated together by one `jax.vmap` (the compiled shape, and
       the unit of memory: about `batch_size` x `summary_points` x (state size + 5)
-      floats). It
-      fixes the floating-point round-off of every run (XLA vectorises a batch of 16
-      differently from one of 64), so it is part of the study's identity.
+      floats). It fixes the floating-point round-off of every run (XLA vectorises a
+      batch of 16 differently from one of 64), so it is part of the study's identity.
     - `chunk_size`: runs per stored chunk (progress, resume and Dask-task unit), a
       multiple of `batch_size`; results are bitwise the same for any chunk size.
     - `trace_points`: points of the pitch/$B_1$ traces kept for every run (fan chart;

@@ -226,16 +226,16 @@ def _run_batch(
     rtol,
     atol,
     *,
-    num_saves,
+    summary_points,
     max_steps,
     solver,
     traces,
     offsets,
     subdivisions,
 ):
-    # The solve saves the summaries' finer grid; the saved points are every
-    # `subdivisions`-th of its points (`jnp.linspace` puts them at the same times, to
-    # round-off).
+    # The solve saves the summaries' finer grid (`MonteCarloConfig.summary_points`); the
+    # saved points are every `subdivisions`-th of its points (`jnp.linspace` puts them at
+    # the same times, to round-off).
     def one(run_inputs):
         roll, out_of_plane, in_plane = offsets[1]
         run_model, run_state = apply_inputs(
@@ -251,7 +251,7 @@ def _run_batch(
             run_model,
             run_state,
             duration,
-            num_saves=(num_saves - 1) * subdivisions + 1,
+            num_saves=summary_points,
             rtol=rtol,
             atol=atol,
             max_steps=max_steps,
@@ -406,7 +406,7 @@ def simulate_runs(
     model, state, duration = nominal_model(config)
     simulation = config.nominal.simulation
     static = dict(
-        num_saves=config.num_saves,
+        summary_points=config.summary_points,
         max_steps=simulation["max_steps"],
         solver=solver_named(config.solver),
         traces=tuple(index * config.summary_subdivisions for index in trace_indices(config)),

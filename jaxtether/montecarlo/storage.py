@@ -66,8 +66,7 @@ class ResultStore:
 
         **Raises:** `ValueError` if the directory belongs to a different study (other
         inputs, seed, case, solver options, summary subdivisions or chunk size), so that
-        a resumed run can
-        never mix results, or if its `manifest.json` cannot be read.
+        a resumed run can never mix results, or if its `manifest.json` cannot be read.
         """
         self.chunks.mkdir(parents=True, exist_ok=True)
         manifest_path = self.directory / "manifest.json"
