@@ -49,6 +49,7 @@ def solve(
     max_steps: int = DEFAULT_MAX_STEPS,
     adjoint: diffrax.AbstractAdjoint | None = None,
     progress: bool = False,
+    jacobi_every: int = 1,
 ) -> SimulationResult:
     """Integrate `model` (any `AbstractModel`) from `initial_state` over `duration` (s).
 
@@ -63,8 +64,15 @@ def solve(
     that is not finite and positive, or tolerances outside `TOLERANCE_RANGE`, raise
     `ValueError` before tracing; traced ones make `result.succeeded` false (with the
     `internal_error` code of diffrax) and the saved series NaN.
+
+    `jacobi_every = k` evaluates the Jacobi integral (`result.jacobi`) at saves
+    0, k, 2k, ... only, NaN at the others; every other series is unchanged. The
+    integral is a derivative of the Lagrangian at each save and costs about as much as
+    all the other outputs together, so a run saved densely for its tensions (as the
+    Monte Carlo summaries are) skips it between the points it keeps.
     """
     _check_solve_arguments(duration, rtol, atol, num_saves, max_steps)
+    _check_whole("jacobi_every", jacobi_every, 1)
     arguments = (
         model,
         initial_state,
@@ -80,6 +88,7 @@ def solve(
         # A progress bar is a host callback: it keeps the solve out of JAX's persistent
         # compilation cache, so it is off unless asked for.
         progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
+        jacobi_every=jacobi_every,
     )
     if not progress:
         # The commands keep traced solves on disk (jaxtether.persisted); None: not here.
@@ -230,6 +239,7 @@ def _solve(
     max_steps,
     adjoint,
     progress_meter,
+    jacobi_every=1,
 ):
     # Traced numbers cannot raise: an invalid duration or tolerance integrates a harmless
     # stand-in problem and is reported as a failure below. `jnp.where` returns the given
@@ -311,12 +321,20 @@ def _solve(
     if has_switches:
         ys = _at_physical_times(solution.ys, solution.ts, model, time_map)
         solution = eqx.tree_at(lambda s: s.ys, solution, ys)
-    return _result(model, solution, jnp.where(valid, time_reached, 0.0))
+    return _result(model, solution, jnp.where(valid, time_reached, 0.0), jacobi_every)
 
 
-def _result(model: AbstractModel, solution, time_reached=None) -> SimulationResult:
+def _result(
+    model: AbstractModel, solution, time_reached=None, jacobi_every: int = 1
+) -> SimulationResult:
     times = solution.ts
     saved = jax.vmap(model.outputs)(times, solution.ys)
+    jacobi = saved.jacobi
+    if jacobi_every > 1:
+        # Nothing reads the integral of the full grid then, so XLA drops its computation.
+        every = jax.tree.map(lambda x: x[::jacobi_every], (times, solution.ys))
+        kept = jax.vmap(model.outputs)(*every).jacobi
+        jacobi = jnp.full_like(times, jnp.nan).at[::jacobi_every].set(kept)
     return SimulationResult(
         time=times,
         orbits=times / model.orbit.period,
@@ -325,7 +343,7 @@ def _result(model: AbstractModel, solution, time_reached=None) -> SimulationResu
         velocities=saved.velocities,
         tension_shuttle=saved.tension_shuttle,
         tension_subsatellite=saved.tension_subsatellite,
-        jacobi=saved.jacobi,
+        jacobi=jacobi,
         num_steps=solution.stats["num_steps"],
         num_accepted_steps=solution.stats["num_accepted_steps"],
         num_rejected_steps=solution.stats["num_rejected_steps"],

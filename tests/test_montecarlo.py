@@ -607,6 +607,12 @@ def test_summaries_over_subdivided_saves_see_between_the_saved_points(reference)
         got = series.loc[series["run"] == run, "pitch_deg"].to_numpy()
         assert len(got) == 21 and np.isfinite(got[:5]).all()
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12, equal_nan=True)
+        # The Jacobi integral, which the finer grid evaluates at the saved points only
+        # (`solve(jacobi_every=K)`), is there at every saved point the run reached.
+        expected = stored.loc[stored["run"] == run, "jacobi_J"].to_numpy()
+        got = series.loc[series["run"] == run, "jacobi_J"].to_numpy()
+        assert np.isfinite(got[:5]).all()
+        np.testing.assert_allclose(got, expected, rtol=1e-9, equal_nan=True)
     # And so are the traces, at every run's trace points (the same saved points).
     for run in np.flatnonzero(good):
         expected = stored_traces.loc[stored_traces["run"] == run, "pitch_deg"].to_numpy()

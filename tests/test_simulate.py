@@ -71,6 +71,22 @@ def test_max_steps_raises_readable_error_and_solve_returns_it():
     assert result.result == diffrax.RESULTS.max_steps_reached
 
 
+def test_jacobi_every_keeps_the_integral_at_its_saves_only():
+    model = jt.ModalModel(SYSTEM, ORBIT, _law(5e-4))
+    every = jt.solve(model, jt.TetherState(1), DURATION, num_saves=21, jacobi_every=5)
+    full = jt.solve(model, jt.TetherState(1), DURATION, num_saves=21)
+    # Saves 0, 5, 10, 15, 20 keep the integral: the same function of the same saved
+    # states, evaluated in a narrower vmap, so equal to round-off (1e-12 relative).
+    np.testing.assert_allclose(every.jacobi[::5], full.jacobi[::5], rtol=1e-12)
+    between = np.delete(np.asarray(every.jacobi), np.arange(0, 21, 5))
+    assert between.shape == (16,) and np.all(np.isnan(between))
+    # The integration and every other output are those of the same program part.
+    np.testing.assert_array_equal(every.coordinates, full.coordinates)
+    np.testing.assert_array_equal(every.tension_shuttle, full.tension_shuttle)
+    with pytest.raises(ValueError, match="jacobi_every = 0; give a whole number >= 1"):
+        jt.solve(model, jt.TetherState(1), DURATION, jacobi_every=0)
+
+
 @pytest.mark.parametrize("field", ["pitch", "roll_rate", "in_plane"])
 def test_nan_initial_state_raises_before_solving(field):
     value = [float("nan")] if field == "in_plane" else float("nan")

@@ -256,6 +256,9 @@ def _run_batch(
             atol=atol,
             max_steps=max_steps,
             solver=solver,
+            # The series keep every `subdivisions`-th point: the Jacobi integral is not
+            # needed between them, and it is the costliest of the outputs.
+            jacobi_every=subdivisions,
         )
         return _summarise(result, traces, run_model, subdivisions)
 
