@@ -2,7 +2,9 @@
 
 The runs are the first `--runs` of the shipped study `experiments/montecarlo_fig2a.toml`
 (Fig. 2(a), N = 2, 6 orbits, 241 saved points, its seven uncertain inputs, batches of
-16; the summaries over the saved points only, `summary_subdivisions = 1`), each
+16; the summaries over the saved points only, `summary_subdivisions = 1`, unless
+`--summary-subdivisions K` takes them over K times finer points as the shipped study
+does with 100), each
 integrated at every fidelity of `FIDELITIES` (solver, rtol = atol on the scaled state)
 through `jaxtether.montecarlo`'s runner (`simulate_runs`, what
 `jaxtether montecarlo` runs for each chunk). For each fidelity it prints
@@ -14,11 +16,12 @@ through `jaxtether.montecarlo`'s runner (`simulate_runs`, what
   be shared: compare the evaluations);
 - the largest difference over the runs from the reference in three summary columns,
   peak |pitch| (deg), peak |B1| (m) and the smallest end tension (N), beside their
-  spread (standard deviation) over the same runs.
+  spread (standard deviation) over the same runs, and the runs whose smallest end
+  tension falls below 0 N (slack) beside the reference's count.
 
-Run: `python benchmarks/montecarlo_tolerance.py [--runs 32] [--rounds 2] [--devices 1]`
-(about 5 minutes on a 2-core machine). The table and its reading: docs/montecarlo.md,
-section "Throughput".
+Run: `python benchmarks/montecarlo_tolerance.py [--runs 32] [--rounds 2] [--devices 1]
+[--summary-subdivisions 1]` (about 5 minutes on a 2-core machine). The tables and their
+reading: docs/montecarlo.md, section "Throughput".
 """
 
 import argparse
@@ -45,6 +48,7 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", type=int, default=32, help="a multiple of 16")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--devices", type=int, default=1)
+    parser.add_argument("--summary-subdivisions", type=int, default=1)
     arguments = parser.parse_args(argv)
     described = machine()
 
@@ -65,10 +69,15 @@ def main(argv=None) -> int:
                 "simulation.atol": tolerance,
             },
         )
-        # The summaries over the 241 saved points only, as the table of docs/montecarlo.md
-        # was measured (the shipped study takes them over 100 times finer points).
+        # By default the summaries over the 241 saved points only, as the first table of
+        # docs/montecarlo.md was measured (the shipped study takes them over 100 times
+        # finer points).
         configs[solver, tolerance] = dataclasses.replace(
-            study, mission=mission, solver=None, num_runs=arguments.runs, summary_subdivisions=1
+            study,
+            mission=mission,
+            solver=None,
+            num_runs=arguments.runs,
+            summary_subdivisions=arguments.summary_subdivisions,
         )
         simulate_runs(configs[solver, tolerance], runs[: study.batch_size], mesh=mesh)  # compile
     summaries, rates = {}, {}
@@ -87,14 +96,16 @@ def main(argv=None) -> int:
     print(
         f"The first {arguments.runs} runs of {STUDY.name}, {arguments.devices} device(s); "
         f"runs/s the best of {arguments.rounds} rounds; errors: the largest over the runs "
-        f"from {reference_key[0]} at {reference_key[1]:g}."
+        f"from {reference_key[0]} at {reference_key[1]:g}; summaries over "
+        f"{study.num_saves} saved points x {arguments.summary_subdivisions}."
     )
     print()
     print(
         "| solver | rtol = atol | steps (median) | evaluations per run | reference / this "
-        "| runs/s | peak pitch error (deg) | peak B1 error (m) | min tension error (N) |"
+        "| runs/s | peak pitch error (deg) | peak B1 error (m) | min tension error (N) "
+        "| slack runs |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for (solver, tolerance), summary in summaries.items():
         steps = summary["num_steps"].median()
         evaluations = steps * EVALUATIONS_PER_STEP[solver]
@@ -108,7 +119,7 @@ def main(argv=None) -> int:
             f"| {solver} | {tolerance:g} | {steps:.0f} | {evaluations:.0f} | "
             f"{reference_evaluations / evaluations:.2f} | {rates[solver, tolerance]:.2f} | "
             + " | ".join(differences)
-            + " |"
+            + f" | {int((summary['min_tension_N'] < 0).sum())} |"
         )
     spread = ", ".join(f"{column} {float(reference[column].std()):.3g}" for column in COLUMNS)
     print()
