@@ -80,9 +80,11 @@ def test_jacobi_every_keeps_the_integral_at_its_saves_only():
     np.testing.assert_allclose(every.jacobi[::5], full.jacobi[::5], rtol=1e-12)
     between = np.delete(np.asarray(every.jacobi), np.arange(0, 21, 5))
     assert between.shape == (16,) and np.all(np.isnan(between))
-    # The integration and every other output are those of the same program part.
-    np.testing.assert_array_equal(every.coordinates, full.coordinates)
-    np.testing.assert_array_equal(every.tension_shuttle, full.tension_shuttle)
+    # The integration and the other outputs do not depend on it: the same steps and
+    # functions, in programs that XLA may fuse differently, so equal to round-off.
+    np.testing.assert_allclose(every.coordinates, full.coordinates, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(every.tension_shuttle, full.tension_shuttle, rtol=1e-12)
+    assert int(every.num_steps) == int(full.num_steps)
     with pytest.raises(ValueError, match="jacobi_every = 0; give a whole number >= 1"):
         jt.solve(model, jt.TetherState(1), DURATION, jacobi_every=0)
 
