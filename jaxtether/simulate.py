@@ -67,9 +67,10 @@ def solve(
 
     `jacobi_every = k` evaluates the Jacobi integral (`result.jacobi`) at saves
     0, k, 2k, ... only, NaN at the others; every other series is unchanged. The
-    integral is a derivative of the Lagrangian at each save and costs about as much as
-    all the other outputs together, so a run saved densely for its tensions (as the
-    Monte Carlo summaries are) skips it between the points it keeps.
+    integral is a derivative of the Lagrangian at each save, by far the costliest
+    output (97 % of the outputs' floating-point operations for the Fig. 2(a) system at
+    N = 2, `benchmarks/jacobi_every.py`), so a run saved densely for its tensions (as
+    the Monte Carlo summaries are) skips it between the points it keeps.
     """
     _check_solve_arguments(duration, rtol, atol, num_saves, max_steps)
     _check_whole("jacobi_every", jacobi_every, 1)
@@ -88,7 +89,7 @@ def solve(
         # A progress bar is a host callback: it keeps the solve out of JAX's persistent
         # compilation cache, so it is off unless asked for.
         progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
-        jacobi_every=jacobi_every,
+        jacobi_every=int(jacobi_every),
     )
     if not progress:
         # The commands keep traced solves on disk (jaxtether.persisted); None: not here.

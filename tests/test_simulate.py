@@ -75,6 +75,9 @@ def test_jacobi_every_keeps_the_integral_at_its_saves_only():
     model = jt.ModalModel(SYSTEM, ORBIT, _law(5e-4))
     every = jt.solve(model, jt.TetherState(1), DURATION, num_saves=21, jacobi_every=5)
     full = jt.solve(model, jt.TetherState(1), DURATION, num_saves=21)
+    # Both solved, and the kept integral is there (allclose would pass NaN against NaN).
+    assert bool(every.succeeded) and bool(full.succeeded)
+    assert np.all(np.isfinite(every.jacobi[::5]))
     # Saves 0, 5, 10, 15, 20 keep the integral: the same function of the same saved
     # states, evaluated in a narrower vmap, so equal to round-off (1e-12 relative).
     np.testing.assert_allclose(every.jacobi[::5], full.jacobi[::5], rtol=1e-12)
