@@ -41,6 +41,7 @@ LAYOUT = (
     "scipy",
     "rhs",
     "compile",
+    "compile_flags.md",
     "start_up.md",
     "batch",
     "gradient",

@@ -13,6 +13,11 @@ it is first imported, so it has to be set before that. Nothing is lost: `simulat
 a failed or non-finite solve into a readable `SimulationError`, and a Monte Carlo run
 with NaN is recorded as failed.
 
+**Compile flag.** XLA's CPU backend compiles a solve about 40 % faster with its
+elemental emitter for fusions than with its MLIR fusion emitters, and the program runs
+as fast, with the same float64 arithmetic (`benchmarks/compile_flags.py`); the commands
+ask for it (`request_fast_compile`).
+
 **Stored solves.** The persistent cache saves the compile, not the trace that has to come
 before the look-up; `jaxtether.persisted` stores the traced program of each solve beside
 it, so that a warm command skips the trace too (same numbers, bit for bit).
@@ -65,6 +70,36 @@ def enable_compilation_cache(directory: str | os.PathLike | None = None) -> path
     return path
 
 
+FAST_COMPILE_FLAG = "--xla_cpu_use_fusion_emitters=false"
+FAST_COMPILE_JAXLIB = ("0", "10")
+"""The jaxlib release (major, minor) the flag was measured on; XLA aborts the process on
+a flag it does not know, so no other release is given it."""
+
+
+def request_fast_compile() -> bool:
+    """Add `FAST_COMPILE_FLAG` to `XLA_FLAGS`, for JAX to read when it starts.
+
+    Fig. 2(a) at N = 2: the solve compiles in 5.2-5.4 s instead of 8.7-8.9 s, runs in
+    the same 0.07 s, and its pitch agrees to 1.3e-15 rad (`benchmarks/compile_flags.py`,
+    jaxlib 0.10.2, 2-core machine). **Returns** whether the flag was added: `False` for
+    another jaxlib release than `FAST_COMPILE_JAXLIB`, or when `XLA_FLAGS` already names
+    the option (the user's choice stands). It takes effect only if JAX has not started
+    in this process (no array made or program compiled yet); the processes this one
+    starts inherit it.
+    """
+    from importlib import metadata
+
+    try:
+        release = tuple(metadata.version("jaxlib").split(".")[:2])
+    except metadata.PackageNotFoundError:
+        return False
+    flags = os.environ.get("XLA_FLAGS", "")
+    if release != FAST_COMPILE_JAXLIB or FAST_COMPILE_FLAG.split("=")[0] in flags:
+        return False
+    os.environ["XLA_FLAGS"] = f"{flags} {FAST_COMPILE_FLAG}".strip()
+    return True
+
+
 HOST_DEVICE_FLAG = "--xla_force_host_platform_device_count"
 
 
@@ -98,8 +133,10 @@ def configure(cache: bool = True, directory: str | os.PathLike | None = None) ->
     folder; off with `JAXTETHER_STORED_SOLVES=0`).
 
     `cache=False` (`--no-cache`) leaves all three as they are: equinox raises from
-    runtime checks and nothing is read from or written to the cache.
+    runtime checks and nothing is read from or written to the cache. Either way the
+    compile flag is requested (`request_fast_compile`).
     """
+    request_fast_compile()
     if cache:
         nan_mode = errors_as_nan()
         path = enable_compilation_cache(directory)

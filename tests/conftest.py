@@ -1,14 +1,22 @@
-"""Test configuration: float64 everywhere, strict dtype promotion, and one persistent
-compilation cache per test run."""
+"""Test configuration: float64 everywhere, strict dtype promotion, one persistent
+compilation cache per test run, and the commands' compile flag."""
 
 import os
 import shutil
 import tempfile
 
-import jax
 import pytest
 
-from jaxtether.runtime import enable_compilation_cache
+from jaxtether.runtime import enable_compilation_cache, request_fast_compile
+
+# The suite's time is mostly XLA compiling solves (each test builds its own small
+# programs): the test processes take the commands' compile flag
+# (jaxtether.runtime.request_fast_compile, about 40 % less compile time, the same
+# float64 arithmetic), before JAX starts, so the pytest-xdist workers and the commands
+# the tests start inherit it.
+request_fast_compile()
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
