@@ -4,7 +4,8 @@ One small mission written here (an eccentric inclined orbit, N = 2), designed wi
 `jaxtether optimise`, and the optimum replayed with `jaxtether run DIR/optimised.toml`.
 It compiles one value-and-gradient and two forward solves. The same mission with drag in
 a rotating atmosphere and a Pareto front (three and a half minutes on two cores, most of
-it compiling the drag forces) is marked slow.
+it compiling the drag forces), and the same mission designed for the worst of two sampled
+systems, are marked slow.
 """
 
 import json
@@ -124,7 +125,14 @@ std = 1.0
 
 @pytest.fixture(
     scope="module",
-    params=["vacuum", "robust", pytest.param("drag_and_front", marks=pytest.mark.slow)],
+    # The robust design (four minutes on two cores: a vmapped value-and-gradient of its
+    # own) is slow; its gradient stays in the default run
+    # (tests/test_optimise.py::test_robust_gradient_matches_central_differences).
+    params=[
+        "vacuum",
+        pytest.param("robust", marks=pytest.mark.slow),
+        pytest.param("drag_and_front", marks=pytest.mark.slow),
+    ],
 )
 def design(tmp_path_factory, request):
     folder = tmp_path_factory.mktemp("design")

@@ -17,6 +17,15 @@ from jaxtether.optimise import config as design_config
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent.parent / "experiments"
 FILES = sorted(EXPERIMENTS.glob("*.toml"))
+# Configs whose missions start at the static equilibrium of a closed-loop or damped
+# retrieval: building them compiles that Newton solve twice (the mission's N and the
+# study's), 50-85 s each on two cores; marked slow. Their mission files are validated in
+# the default run (the mission entries of the same test).
+SLOW = {
+    "montecarlo_retrieval_closed_loop.toml",
+    "montecarlo_retrieval_damped.toml",
+    "optimise_retrieval_gains.toml",
+}
 
 
 def _kind(data: dict) -> str:
@@ -31,7 +40,11 @@ def test_the_experiments_folder_holds_each_kind():
     assert kinds == {"mission", "montecarlo", "optimise"}, kinds
 
 
-@pytest.mark.parametrize("path", FILES, ids=[path.name for path in FILES])
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(path, marks=pytest.mark.slow) if path.name in SLOW else path for path in FILES],
+    ids=[path.name for path in FILES],
+)
 def test_shipped_experiment_file_is_read_by_its_command(path):
     # Each reader raises (MissionError, ValueError, ConfigError) naming the bad key.
     data = tomllib.loads(path.read_text())

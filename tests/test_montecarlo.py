@@ -452,6 +452,7 @@ def _study_on_host_devices(study, out, devices, flags: bool):
     return subprocess.run(command, capture_output=True, text=True, env=environment)
 
 
+@pytest.mark.slow  # 75 s on two cores: a fresh process compiles the sharded study
 def test_two_local_devices_give_the_same_runs(reference, study_directory, tmp_path):
     """`--devices 2` splits each batch of 16 over two host devices (`jax.shard_map`),
     which the command makes itself (no `XLA_FLAGS`).
@@ -882,7 +883,9 @@ _MISSION_KEYS = {
     [
         # The drag study compiles the drag forces: two minutes on two cores.
         pytest.param(DRAG_MISSION, DRAG_STUDY, marks=pytest.mark.slow),
-        (ECCENTRIC_MISSION, ECCENTRIC_STUDY),
+        # 85 s each on two cores; the closed-loop study (a length state, a reel) stays in
+        # the default run, the eccentric inclined orbit is slow.
+        pytest.param(ECCENTRIC_MISSION, ECCENTRIC_STUDY, marks=pytest.mark.slow),
         (CLOSED_LOOP_MISSION, CLOSED_LOOP_STUDY),
     ],
     ids=["drag", "eccentric_inclined", "closed_loop"],

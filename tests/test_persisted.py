@@ -77,6 +77,16 @@ def test_a_stored_solve_gives_the_traced_numbers_bit_for_bit(tmp_path):
     # difference at all would be a different program, not rounding).
     assert first == second == traced
 
+
+@pytest.mark.slow  # four more commands, 100 s on two cores
+def test_an_unreadable_or_other_stored_solve_is_not_used(tmp_path):
+    mission = tmp_path / "tiny.toml"
+    mission.write_text(MISSION)
+    cache = tmp_path / "cache"
+    first = _run(mission, tmp_path / "first", cache)
+    stored = sorted((cache / "traces").glob("*.jaxexport"))
+    assert len(stored) == 1
+
     # An unreadable stored program: traced instead, and removed so that the next run
     # stores it afresh.
     stored[0].write_bytes(b'{"present": []}\nnot a program')

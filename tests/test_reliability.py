@@ -793,9 +793,12 @@ def _run_commands(tmp_path):
     ]
 
 
+@pytest.mark.slow  # 80 s on two cores; the default run keeps the resume checks
+# (test_montecarlo_resume_recomputes_missing_and_corrupt_chunks, and
+# tests/test_montecarlo.py::test_interrupted_run_resumes_to_the_same_results)
 def test_kill_during_rerun_never_leaves_a_false_complete_set(tmp_path):
     # Two kills only (each run is a fresh Python process importing JAX); the 20-kill
-    # variants of every command below are marked slow.
+    # variants of every command below are marked slow too.
     states = _kill_loop(tmp_path, _run_commands(tmp_path), _check_run_outputs, kills=2)
     assert len(states) == 2
 
