@@ -168,6 +168,7 @@ def test_smooth_stop_law_comes_to_rest_and_its_parameter_derivatives_are_right()
     # optimiser takes them) against central differences with step 1e-6: truncation
     # error ~ 1e-12 relative, round-off ~ 1e-16 / 1e-6 = 1e-10 relative.
     for t in (3_000.0, 15_000.0):
+
         def length(c, t=t):
             return jo.ChebyshevRateLaw(1e3, 1e5, 25_000.0, c, end_order=2)(t).length
 
@@ -305,8 +306,14 @@ def test_config_takes_the_mission_and_its_law_defaults():
         ({"mission": "fig2a", "front": {"peak_b1_m": [50.0, -1.0]}}, "front.peak_b1_m"),
         ({"mission": "fig2a", "robust": {"num_samples": 4}}, "robust.uncertain: give at least"),
         (
-            {"mission": "fig2a", "robust": {"uncertain": {"density_scale": {
-                "distribution": "uniform", "low": 0.5, "high": 1.5}}}},
+            {
+                "mission": "fig2a",
+                "robust": {
+                    "uncertain": {
+                        "density_scale": {"distribution": "uniform", "low": 0.5, "high": 1.5}
+                    }
+                },
+            },
             "needs drag",
         ),
         ({"mission": "fig2a", "objective": {"peak_pitch": 0.0}}, "every weight is zero"),
