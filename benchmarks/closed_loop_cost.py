@@ -1,7 +1,8 @@
 """Cost of a closed-loop run against the open-loop run of the same case (issue 13).
 
-Two cases, each timed after compilation, best of `--repeats`, through `jt.simulate`
-(the path `jaxtether run` takes):
+Two cases, each timed after compilation, best of `--repeats` with the open and the closed
+loop alternating, through `jt.simulate` with the commands' XLA flags (the path
+`jaxtether run` takes):
 
 - `fig4`: the Fig. 4 mission open loop (its exponential law) and closed loop
   (`TrackingLaw` with that law as reference and no libration feedback, so that both
@@ -21,7 +22,7 @@ import time
 import jaxtether as jt
 from jaxtether import io
 from jaxtether.control import TrackingLaw
-from jaxtether.runtime import enable_compilation_cache
+from jaxtether.runtime import enable_compilation_cache, request_xla_flags
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parent.parent / "experiments"
 
@@ -59,22 +60,30 @@ def main(argv=None):
     arguments = parser.parse_args(argv)
     if arguments.case == "fig4" and arguments.orbits is None:
         arguments.orbits = 1.0
+    request_xla_flags()  # as the commands do, before JAX starts
     enable_compilation_cache()
-    best = {}
+    runs = {}
     for name, (mission, law, options) in _cases(arguments).items():
 
         def run(mission=mission, law=law, options=options):
             return jt.simulate(mission.system, mission.orbit, law, mission.initial_state, **options)
 
-        run()
-        times = []
-        for _ in range(arguments.repeats):
+        runs[name] = run
+        run()  # compile
+    # Alternating, so that a slow spell of the shared machine falls on both runs alike.
+    times = {name: [] for name in runs}
+    steps = {}
+    for _ in range(arguments.repeats):
+        for name, run in runs.items():
             start = time.perf_counter()
             result = run()
-            times.append(time.perf_counter() - start)
-        best[name] = min(times)
+            times[name].append(time.perf_counter() - start)
+            steps[name] = int(result.num_steps)
+    best = {name: min(values) for name, values in times.items()}
+    for name, values in times.items():
+        shown = ", ".join(f"{value:.3f}" for value in values)
         print(
-            f"{name}: best {best[name]:.3f} s of {arguments.repeats}, {int(result.num_steps)} steps"
+            f"{name}: best {best[name]:.3f} s of {arguments.repeats} ({shown}), {steps[name]} steps"
         )
     print(f"closed / open = {best['closed loop'] / best['open loop']:.2f}")
 

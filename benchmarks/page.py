@@ -42,6 +42,7 @@ LAYOUT = (
     "rhs",
     "compile",
     "compile_flags.md",
+    "cpu_scheduler.md",
     "start_up.md",
     "batch",
     "gradient",

@@ -13,10 +13,13 @@ it is first imported, so it has to be set before that. Nothing is lost: `simulat
 a failed or non-finite solve into a readable `SimulationError`, and a Monte Carlo run
 with NaN is recorded as failed.
 
-**Compile flag.** XLA's CPU backend compiles a solve about 40 % faster with its
-elemental emitter for fusions than with its MLIR fusion emitters, and the program runs
-as fast, with the same float64 arithmetic (`benchmarks/compile_flags.py`); the commands
-ask for it (`request_fast_compile`).
+**XLA flags.** XLA's CPU backend compiles a solve about 40 % faster with its elemental
+emitter for fusions than with its MLIR fusion emitters, and the program runs as fast,
+with the same float64 arithmetic (`benchmarks/compile_flags.py`). Its scheduler for
+concurrency runs a solve's independent kernels on a second thread: the closed-loop and
+drag solves then keep two cores busy, and the closed loop runs slower in wall time
+(`benchmarks/cpu_scheduler.py`); scheduled in order, every solve runs on one core with
+bit-for-bit the same results. The commands ask for both (`request_xla_flags`).
 
 **Stored solves.** The persistent cache saves the compile, not the trace that has to come
 before the look-up; `jaxtether.persisted` stores the traced program of each solve beside
@@ -70,34 +73,45 @@ def enable_compilation_cache(directory: str | os.PathLike | None = None) -> path
     return path
 
 
-FAST_COMPILE_FLAG = "--xla_cpu_use_fusion_emitters=false"
-FAST_COMPILE_JAXLIB = ("0", "10")
-"""The jaxlib release (major, minor) the flag was measured on; XLA aborts the process on
-a flag it does not know, so no other release is given it."""
+XLA_CPU_FLAGS = (
+    # The elemental emitter for fusions: cold compiles 0.60-0.70x (compile_flags.py).
+    "--xla_cpu_use_fusion_emitters=false",
+    # Operations in order on one thread: the closed-loop solve 0.58x the wall time on
+    # one core instead of two; the drag solve and a vmapped batch, which also kept a
+    # second core busy, 1.11x and 0.99x the wall time at 0.56x and 0.69x the CPU time;
+    # every result bit for bit the same (cpu_scheduler.py).
+    "--xla_cpu_enable_concurrency_optimized_scheduler=false",
+)
+XLA_FLAGS_JAXLIB = ("0", "10")
+"""The jaxlib release (major, minor) the flags were measured on; XLA aborts the process
+on a flag it does not know, so no other release is given them."""
 
 
-def request_fast_compile() -> bool:
-    """Add `FAST_COMPILE_FLAG` to `XLA_FLAGS`, for JAX to read when it starts.
+def request_xla_flags() -> tuple[str, ...]:
+    """Add the flags of `XLA_CPU_FLAGS` to `XLA_FLAGS`, for JAX to read when it starts.
 
-    Fig. 2(a) at N = 2: the solve compiles in 5.2-5.4 s instead of 8.7-8.9 s, runs in
-    the same 0.07 s, and its pitch agrees to 1.3e-15 rad (`benchmarks/compile_flags.py`,
-    jaxlib 0.10.2, 2-core machine). **Returns** whether the flag was added: `False` for
-    another jaxlib release than `FAST_COMPILE_JAXLIB`, or when `XLA_FLAGS` already names
-    the option (the user's choice stands). It takes effect only if JAX has not started
-    in this process (no array made or program compiled yet); the processes this one
-    starts inherit it.
+    Measured on jaxlib 0.10.2, 2-core machine: Fig. 2(a) at N = 2 compiles in 5.2-5.4 s
+    instead of 8.7-8.9 s and runs in the same 0.07 s, its pitch within 1.3e-15 rad
+    (`benchmarks/compile_flags.py`); the closed-loop Fig. 2(a) run takes 0.9-1.0 s on one
+    core instead of 1.6-2.4 s on two, bit for bit the same (`benchmarks/cpu_scheduler.py`).
+    **Returns** the flags added: none for another jaxlib release than `XLA_FLAGS_JAXLIB`,
+    and none whose option `XLA_FLAGS` already names (the user's choice stands). They take
+    effect only if JAX has not started in this process (no array made or program compiled
+    yet); the processes this one starts inherit them.
     """
     from importlib import metadata
 
     try:
         release = tuple(metadata.version("jaxlib").split(".")[:2])
     except metadata.PackageNotFoundError:
-        return False
+        return ()
+    if release != XLA_FLAGS_JAXLIB:
+        return ()
     flags = os.environ.get("XLA_FLAGS", "")
-    if release != FAST_COMPILE_JAXLIB or FAST_COMPILE_FLAG.split("=")[0] in flags:
-        return False
-    os.environ["XLA_FLAGS"] = f"{flags} {FAST_COMPILE_FLAG}".strip()
-    return True
+    added = tuple(flag for flag in XLA_CPU_FLAGS if flag.split("=")[0] not in flags)
+    if added:
+        os.environ["XLA_FLAGS"] = " ".join([flags, *added]).strip()
+    return added
 
 
 HOST_DEVICE_FLAG = "--xla_force_host_platform_device_count"
@@ -134,9 +148,9 @@ def configure(cache: bool = True, directory: str | os.PathLike | None = None) ->
 
     `cache=False` (`--no-cache`) leaves all three as they are: equinox raises from
     runtime checks and nothing is read from or written to the cache. Either way the
-    compile flag is requested (`request_fast_compile`).
+    XLA flags are requested (`request_xla_flags`).
     """
-    request_fast_compile()
+    request_xla_flags()
     if cache:
         nan_mode = errors_as_nan()
         path = enable_compilation_cache(directory)

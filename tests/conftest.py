@@ -1,5 +1,5 @@
 """Test configuration: float64 everywhere, strict dtype promotion, one persistent
-compilation cache per test run, and the commands' compile flag."""
+compilation cache per test run, and the commands' XLA flags."""
 
 import os
 import shutil
@@ -7,14 +7,15 @@ import tempfile
 
 import pytest
 
-from jaxtether.runtime import enable_compilation_cache, request_fast_compile
+from jaxtether.runtime import enable_compilation_cache, request_xla_flags
 
 # The suite's time is mostly XLA compiling solves (each test builds its own small
-# programs): the test processes take the commands' compile flag
-# (jaxtether.runtime.request_fast_compile, about 40 % less compile time, the same
-# float64 arithmetic), before JAX starts, so the pytest-xdist workers and the commands
-# the tests start inherit it.
-request_fast_compile()
+# programs): the test processes take the commands' XLA flags
+# (jaxtether.runtime.request_xla_flags: about 40 % less compile time, and every program
+# on one core, so that the two pytest-xdist workers do not contend for the two cores;
+# the same float64 arithmetic), before JAX starts, so the workers and the commands the
+# tests start inherit them.
+request_xla_flags()
 
 import jax  # noqa: E402
 

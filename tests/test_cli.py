@@ -104,37 +104,40 @@ def test_a_closed_standard_output_ends_the_command_quietly(tmp_path):
     assert not (out / "tiny.json").exists()
 
 
-def test_fast_compile_flag_is_added_once_and_only_for_the_measured_jaxlib(monkeypatch):
+def test_xla_flags_are_added_once_and_only_for_the_measured_jaxlib(monkeypatch):
     import importlib.metadata
     import os
 
     from jaxtether import runtime
 
-    # This process has it (tests/conftest.py asks for it as the commands do) whenever
-    # the installed jaxlib is the measured release.
+    emitters, scheduler = runtime.XLA_CPU_FLAGS
+    # This process has them (tests/conftest.py asks for them as the commands do)
+    # whenever the installed jaxlib is the measured release.
     measured = tuple(importlib.metadata.version("jaxlib").split(".")[:2])
-    if measured == runtime.FAST_COMPILE_JAXLIB:
-        assert runtime.FAST_COMPILE_FLAG in os.environ["XLA_FLAGS"].split()
+    if measured == runtime.XLA_FLAGS_JAXLIB:
+        named = [flag.split("=")[0] for flag in os.environ["XLA_FLAGS"].split()]
+        assert emitters.split("=")[0] in named and scheduler.split("=")[0] in named
 
     release = "0.10.2"
     monkeypatch.setattr(importlib.metadata, "version", lambda name: release)
     monkeypatch.delenv("XLA_FLAGS", raising=False)
-    assert runtime.request_fast_compile() is True
-    assert os.environ["XLA_FLAGS"] == runtime.FAST_COMPILE_FLAG
-    assert runtime.request_fast_compile() is False  # once: the option is named now
-    assert os.environ["XLA_FLAGS"] == runtime.FAST_COMPILE_FLAG
-    # Other flags are kept; a user's own setting of the option stands.
+    assert runtime.request_xla_flags() == (emitters, scheduler)
+    assert os.environ["XLA_FLAGS"].split() == [emitters, scheduler]
+    assert runtime.request_xla_flags() == ()  # once: the options are named now
+    assert os.environ["XLA_FLAGS"].split() == [emitters, scheduler]
+    # Other flags are kept; a user's own setting of an option stands, the other is added.
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_enable_fast_math=false")
-    assert runtime.request_fast_compile() is True
+    assert runtime.request_xla_flags() == (emitters, scheduler)
     assert os.environ["XLA_FLAGS"].split() == [
         "--xla_cpu_enable_fast_math=false",
-        runtime.FAST_COMPILE_FLAG,
+        emitters,
+        scheduler,
     ]
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=true")
-    assert runtime.request_fast_compile() is False
-    assert os.environ["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"
-    # Another release may not know the option (XLA aborts on unknown flags): untouched.
+    assert runtime.request_xla_flags() == (scheduler,)
+    assert os.environ["XLA_FLAGS"].split() == ["--xla_cpu_use_fusion_emitters=true", scheduler]
+    # Another release may not know the options (XLA aborts on unknown flags): untouched.
     release = "0.11.0"
     monkeypatch.delenv("XLA_FLAGS", raising=False)
-    assert runtime.request_fast_compile() is False
+    assert runtime.request_xla_flags() == ()
     assert "XLA_FLAGS" not in os.environ
