@@ -14,8 +14,8 @@ Run: `python benchmarks/compile_flags.py [--rounds 2] [--repeats 5]` (about two 
 import argparse
 import json
 import os
-import subprocess
-import sys
+
+from fresh_processes import alternating
 
 FLAG = "--xla_cpu_use_fusion_emitters=false"
 
@@ -66,19 +66,7 @@ def main(argv=None) -> None:
         _child(arguments.repeats)
         return
     settings = {"default": "", "flag": FLAG}
-    measured = {name: [] for name in settings}
-    for _ in range(arguments.rounds):
-        for name, flags in settings.items():
-            environment = dict(os.environ, XLA_FLAGS=flags)
-            environment.pop("JAXTETHER_CACHE_DIR", None)
-            process = subprocess.run(
-                [sys.executable, __file__, "--child", "--repeats", str(arguments.repeats)],
-                capture_output=True,
-                text=True,
-                env=environment,
-                check=True,
-            )
-            measured[name].append(json.loads(process.stdout.strip().splitlines()[-1]))
+    measured = alternating(__file__, settings, arguments.rounds, arguments.repeats)
     difference = max(
         abs(a - b) for a, b in zip(measured["default"][0]["pitch"], measured["flag"][0]["pitch"])
     )

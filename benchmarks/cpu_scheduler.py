@@ -22,8 +22,8 @@ import argparse
 import json
 import os
 import pathlib
-import subprocess
-import sys
+
+from fresh_processes import alternating
 
 FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
 SCHEDULER = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
@@ -110,21 +110,7 @@ def main(argv=None) -> None:
         "commands' flag": FAST_COMPILE,
         "and the scheduler flag": f"{FAST_COMPILE} {SCHEDULER}",
     }
-    measured = {name: [] for name in settings}
-    for _ in range(arguments.rounds):
-        for name, flags in settings.items():
-            environment = dict(os.environ, XLA_FLAGS=flags)
-            environment.pop("JAXTETHER_CACHE_DIR", None)
-            process = subprocess.run(
-                [sys.executable, __file__, "--child", "--repeats", str(arguments.repeats)],
-                capture_output=True,
-                text=True,
-                env=environment,
-            )
-            if process.returncode != 0:
-                raise RuntimeError(f"{name}: child failed:\n{process.stderr[-4000:]}")
-            measured[name].append(json.loads(process.stdout.strip().splitlines()[-1]))
-            print(f"{name}: round done", file=sys.stderr, flush=True)
+    measured = alternating(__file__, settings, arguments.rounds, arguments.repeats)
     print(f"load average {os.getloadavg()[0]:.1f}")
     print("| workload | XLA_FLAGS | first call (s) | run, best (s) | CPU of that run (s) |")
     print("|---|---|---:|---:|---:|")
