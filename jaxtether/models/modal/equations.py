@@ -40,7 +40,9 @@ $G = \\Phi^T \\mathrm{diag}(w) \\Phi$ ($\\approx I$) and $g = \\Phi^T w$, and $M
 The coupling blocks $\\sum_k m_k \\phi_n(\\xi_k)(J_k - P/m)$ need only the moments
 $\\rho_c L\\,G A$, $\\rho_c L\\,G B$, $\\rho_c L\\,g$ and $\\rho_c L\\,f$ with
 $f = \\Phi^T \\mathrm{diag}(w)\\,\\xi$ (docs/physics.md, eq. P12a), so the projection onto the
-modes carries the forces alone. The inverse of $M_{AA}$ is precomputed up to a rank-one
+modes carries the forces alone. The rigid block of $(\\alpha, \\gamma, \\epsilon)$
+comes from the same moments and those of $\\xi$ (eq. P12b), with no sum over the nodes.
+The inverse of $M_{AA}$ is precomputed up to a rank-one
 (Sherman-Morrison) term, so eliminating the modes leaves a $3 \\times 3$ Schur complement
 for $(\\alpha, \\gamma, \\epsilon)$, solved in closed form. Every step is
 $O(N \\cdot \\text{nodes}) = O(N^2)$.
@@ -79,6 +81,9 @@ def _constants(num_modes: int, num_points: int, axial: bool = False) -> dict[str
         nodes=np.append(nodes, 1.0),
         weights=np.append(weights, 0.0),
         tip=np.append(np.zeros_like(nodes), 1.0),
+        # The tether's moments of xi, sum w xi and sum w xi^2 (the rigid block, eq. P12b).
+        node_moment=np.sum(weights * nodes),
+        node_second_moment=np.sum(weights * nodes**2),
         # One matrix for all interpolations (shapes and slopes at once) and, transposed,
         # for all projections back onto the modes: one product each way per evaluation.
         modal=np.vstack([shapes_all, slopes_all]),
@@ -365,14 +370,50 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     )
 
     # -- mass matrix, pitch/roll/strain block: sum_k m_k J_k^T J_k - P^T P / m --------
-    zero = jnp.zeros_like(xi)
-    columns = jnp.stack(
-        [arm, jnp.stack([along, -u, zero]), jnp.stack([zero, xi_length, zero])], -1
-    )  # (component, node, column)
-    mass_columns = masses[:, None] * columns
-    column_sums = jnp.sum(mass_columns, axis=1)  # P, (component, column)
+    # J's rigid columns a = (v sin, -v cos, s cos - u sin), (s, -u, 0), (0, xi L, 0)
+    # are affine in u, v and xi, s = xi L (1 + epsilon), so each entry is a sum of the
+    # moments below (eq. P12b): of the mode shapes as in (P12a), with the same
+    # quadrature, and of xi, with the subsatellite at xi = 1.
+    stretched_length = length * stretch  # s / xi
+    mass_xi = tether_mass * constants["node_moment"] + system.subsatellite_mass
+    mass_xi_squared = tether_mass * constants["node_second_moment"] + system.subsatellite_mass
+    if num_modes:
+        first_moment = constants["first_moment"]
+        mass_u, mass_v = tether_mass * (constants["moment"] @ jnp.stack([out_modes, in_modes], 1))
+        mass_xi_u, mass_xi_v = tether_mass * (first_moment @ jnp.stack([out_modes, in_modes], 1))
+        mass_uu = tether_mass * (out_modes @ gram_out)
+        mass_vv = tether_mass * (in_modes @ gram_in)
+        mass_uv = tether_mass * (out_modes @ gram_in)
+    else:
+        mass_u = mass_v = mass_xi_u = mass_xi_v = mass_uu = mass_vv = mass_uv = 0.0
+    entry_00 = (
+        mass_vv
+        + (stretched_length * cos_roll) ** 2 * mass_xi_squared
+        - 2.0 * stretched_length * cos_roll * sin_roll * mass_xi_u
+        + sin_roll**2 * mass_uu
+    )
+    entry_01 = stretched_length * sin_roll * mass_xi_v + cos_roll * mass_uv
+    entry_02 = -length * cos_roll * mass_xi_v
+    entry_11 = stretched_length**2 * mass_xi_squared + mass_uu
+    entry_12 = -length * mass_xi_u
+    entry_22 = length**2 * mass_xi_squared
+    nothing = jnp.zeros_like(mass_xi)
+    arm_along = stretched_length * cos_roll * mass_xi - sin_roll * mass_u  # sum m (s cos - u sin)
+    column_sums = jnp.stack(  # P, (component, column)
+        [
+            jnp.stack([sin_roll * mass_v, stretched_length * mass_xi, nothing]),
+            jnp.stack([-cos_roll * mass_v, -mass_u, length * mass_xi]),
+            jnp.stack([arm_along, nothing, nothing]),
+        ]
+    )
     mass_rigid = (
-        jnp.einsum("cnr,cns->rs", columns, mass_columns)
+        jnp.stack(
+            [
+                jnp.stack([entry_00, entry_01, entry_02]),
+                jnp.stack([entry_01, entry_11, entry_12]),
+                jnp.stack([entry_02, entry_12, entry_22]),
+            ]
+        )
         - (column_sums.T @ column_sums) / total_mass
     )
 
@@ -399,7 +440,6 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     # components are (v sin, s, 0) and its k components (s cos - u sin, 0, 0), with
     # sum m phi v = rho L G B, sum m phi s = rho L (s / xi) f, sum m phi = rho L g.
     moment = constants["moment"]
-    stretched_length = length * stretch  # s / xi
     coupling_out = tether_mass * jnp.stack(
         [
             sin_roll * gram_in - moment * column_sums[0, 0] / total_mass,
