@@ -28,6 +28,12 @@ $D_k = W_k - \\Pi / m$, the kinetic energy (P8) gives
   at $\\dot m_k = m_k \\dot L / L$), is $\\sum_k J_k^T E_k + \\sum_k m_k \\dot J_k^T D_k$ with
   $E_k = \\dot m_k D_k + m_k (\\dot W_k - \\dot\\Pi / m)$.
 
+These kinetic sums are not taken node by node: $u$, $v$, their rates and the flow term
+$\\dot\\xi u'$ are combinations of the basis $b = (1, \\xi, \\phi_n, (1 - \\xi)\\phi_n')$, so
+$W$, $\\dot W$ and every factor that multiplies them are coefficient vectors on $b$, and
+$\\sum_k m_k D_k b(\\xi_k)$, $\\sum_k E_k b(\\xi_k)$ come from the constant Gram matrix
+$H = \\sum_k w_k b b^T$ in one product (docs/physics.md, eq. P12c).
+
 The potentials (P9), (P10) are differentiated in closed form the same way; their values
 are those of `lagrangian.py` exactly (same inverse-square remainder, same local strain).
 With the quasi-static strain (P20-P23) the local stretch of (P10) takes the axial
@@ -45,7 +51,7 @@ comes from the same moments and those of $\\xi$ (eq. P12b), with no sum over the
 The inverse of $M_{AA}$ is precomputed up to a rank-one
 (Sherman-Morrison) term, so eliminating the modes leaves a $3 \\times 3$ Schur complement
 for $(\\alpha, \\gamma, \\epsilon)$, solved in closed form. Every step is
-$O(N \\cdot \\text{nodes}) = O(N^2)$.
+$O(N \\cdot \\text{nodes}) = O(N^2)$; only gravity and the elastic energy visit the nodes.
 """
 
 import functools
@@ -77,9 +83,22 @@ def _constants(num_modes: int, num_points: int, axial: bool = False) -> dict[str
     zero_row = np.zeros((1, num_modes))
     shapes_all = np.vstack([shapes, zero_row])
     slopes_all = np.vstack([slopes, zero_row])
+    nodes_all = np.append(nodes, 1.0)
+    weights_all = np.append(weights, 0.0)
+    # The basis b = (1, xi, phi_n, (1 - xi) phi_n') in which every velocity and its rate
+    # is a coefficient vector (eq. P12c), on the nodes and the subsatellite (b = (1, 1,
+    # 0, 0) there), and its Gram matrix H = sum_k w_k b b^T over the tether.
+    basis = np.hstack(
+        [
+            np.ones((nodes_all.shape[0], 1)),
+            nodes_all[:, None],
+            shapes_all,
+            (1.0 - nodes_all)[:, None] * slopes_all,
+        ]
+    )
     constants = dict(
-        nodes=np.append(nodes, 1.0),
-        weights=np.append(weights, 0.0),
+        nodes=nodes_all,
+        weights=weights_all,
         tip=np.append(np.zeros_like(nodes), 1.0),
         # The tether's moments of xi, sum w xi and sum w xi^2 (the rigid block, eq. P12b).
         node_moment=np.sum(weights * nodes),
@@ -87,6 +106,8 @@ def _constants(num_modes: int, num_points: int, axial: bool = False) -> dict[str
         # One matrix for all interpolations (shapes and slopes at once) and, transposed,
         # for all projections back onto the modes: one product each way per evaluation.
         modal=np.vstack([shapes_all, slopes_all]),
+        basis=basis,
+        basis_gram=basis.T @ (weights_all[:, None] * basis),
     )
     if axial:
         # The axial shapes s_m (strain) and psi_m (displacement) of eq. (P20), with the
@@ -215,76 +236,130 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     # Node masses (eq. P3), the subsatellite last; only the tether's change with L, at
     # dm/dt = m L_dot / L.
     masses = tether_mass * constants["weights"] + system.subsatellite_mass * constants["tip"]
-    mass_rates = relative_rate * tether_mass * constants["weights"]
 
-    # Deflections u, v, their rates and xi-slopes at the nodes (eq. P4), and G A, G B
-    # (eq. P12a), in one product.
+    # Deflections u, v and their xi-slopes at the nodes (eq. P4), and G A, G B (eq. P12a),
+    # in one product: gravity and the elastic energy are evaluated node by node.
     if num_modes:
-        fields = constants["interpolation"] @ jnp.stack(
-            [out_modes, in_modes, out_rates, in_rates], 1
-        )
-        u, v, u_rate, v_rate = fields[:count].T
-        u_slope, v_slope, u_slope_rate, v_slope_rate = fields[count : 2 * count].T
-        gram_out, gram_in = fields[2 * count :, :2].T  # G A, G B
+        fields = constants["interpolation"] @ jnp.stack([out_modes, in_modes], 1)
+        u, v = fields[:count].T
+        u_slope, v_slope = fields[count : 2 * count].T
+        gram_out, gram_in = fields[2 * count :].T  # G A, G B
     else:
-        u = v = u_rate = v_rate = u_slope = v_slope = u_slope_rate = v_slope_rate = 0.0 * xi
+        u = v = u_slope = v_slope = 0.0 * xi
 
-    # -- velocities (eqs. P5, P6) and their rates at qddot = 0, components (i, j, k) ----
-    along = xi * length * stretch  # s
-    along_rate = xi * (length_rate * stretch + length * strain_rate)
-    # Material flow xi_dot = (1 - xi) L_dot / L (eq. P5) and its time derivative.
-    flow = (1.0 - xi) * relative_rate
-    flow_rate = (1.0 - xi) * (length_acceleration / length - relative_rate**2)
-    positions = jnp.stack([u, along, v])
-    # Lever arm a_k of the pitch rate and of the orbital rate about x0 (eq. P6), and
-    # its rate of change.
-    arm = jnp.stack([v * sin_roll, -v * cos_roll, along * cos_roll - u * sin_roll])
-    arm_rate = jnp.stack(
+    # -- the mass moments that place A (eq. P7) and fill the rigid block (eq. P12b) ---
+    stretched_length = length * stretch  # s / xi
+    stretched_length_rate = length_rate * stretch + length * strain_rate
+    mass_xi = tether_mass * constants["node_moment"] + system.subsatellite_mass
+    mass_xi_squared = tether_mass * constants["node_second_moment"] + system.subsatellite_mass
+    if num_modes:
+        modes = jnp.stack([out_modes, in_modes], 1)
+        mass_u, mass_v = tether_mass * (constants["moment"] @ modes)
+        mass_xi_u, mass_xi_v = tether_mass * (constants["first_moment"] @ modes)
+        mass_uu = tether_mass * (out_modes @ gram_out)
+        mass_vv = tether_mass * (in_modes @ gram_in)
+        mass_uv = tether_mass * (out_modes @ gram_in)
+    else:
+        mass_u = mass_v = mass_xi_u = mass_xi_v = mass_uu = mass_vv = mass_uv = 0.0
+    attachment = -jnp.stack([mass_u, stretched_length * mass_xi, mass_v]) / total_mass
+
+    # -- velocities (eqs. P5, P6) and their rates at qddot = 0, as coefficient vectors ---
+    # on the basis b = (1, xi, phi_n, (1 - xi) phi_n') (eq. P12c), components (i, j, k):
+    # u = phi.A, s = xi L (1 + epsilon), and the flow xi_dot = (1 - xi) L_dot / L carries
+    # the slopes. The lever arm a = (v sin, -v cos, s cos - u sin) of the pitch and
+    # orbital rates about x0 and its rate enter the pitch row below.
+    zero = jnp.zeros_like(length)
+    nothing = jnp.zeros(num_modes)
+    flow_rate = length_acceleration / length - relative_rate**2  # (1 - xi) factored out
+
+    def coefficients(constant, linear, shapes, slopes):
+        return jnp.concatenate([jnp.stack([constant, linear]), shapes, slopes])
+
+    arm_out = -sin_roll * out_modes  # the phi part of a_k (its xi part: s/xi cos)
+    arm_rate_out = -(sin_roll * out_rates + cos_roll * roll_rate * out_modes)
+    arm_rate_along = stretched_length_rate * cos_roll - stretched_length * sin_roll * roll_rate
+    arm_rate_in = (
+        sin_roll * in_rates + cos_roll * roll_rate * in_modes,
+        sin_roll * roll_rate * in_modes - cos_roll * in_rates,
+    )
+    velocities = jnp.stack(
         [
-            v_rate * sin_roll + v * cos_roll * roll_rate,
-            v * sin_roll * roll_rate - v_rate * cos_roll,
-            (along_rate * cos_roll - along * sin_roll * roll_rate)
-            - (u_rate * sin_roll + u * cos_roll * roll_rate),
+            coefficients(
+                zero,
+                roll_rate * stretched_length,
+                spin * sin_roll * in_modes + out_rates,
+                relative_rate * out_modes,
+            ),
+            coefficients(
+                length_rate * stretch,
+                strain_rate * length,
+                -spin * cos_roll * in_modes - roll_rate * out_modes,
+                nothing,
+            ),
+            coefficients(
+                zero,
+                spin * stretched_length * cos_roll,
+                spin * arm_out + in_rates,
+                relative_rate * in_modes,
+            ),
         ]
     )
-    velocities = spin * arm + jnp.stack(
+    accelerations = jnp.stack(
         [
-            roll_rate * along + u_rate + flow * u_slope,
-            strain_rate * xi * length + length_rate * stretch - roll_rate * u,
-            v_rate + flow * v_slope,
+            coefficients(
+                zero,
+                roll_rate * stretched_length_rate,
+                rates.anomaly_rate * sin_roll * in_modes + spin * arm_rate_in[0],
+                flow_rate * out_modes + relative_rate * out_rates,
+            ),
+            coefficients(
+                length_acceleration * stretch + length_rate * strain_rate,
+                strain_rate * length_rate,
+                -rates.anomaly_rate * cos_roll * in_modes
+                + spin * arm_rate_in[1]
+                - roll_rate * out_rates,
+                nothing,
+            ),
+            coefficients(
+                zero,
+                rates.anomaly_rate * stretched_length * cos_roll + spin * arm_rate_along,
+                rates.anomaly_rate * arm_out + spin * arm_rate_out,
+                flow_rate * in_modes + relative_rate * in_rates,
+            ),
         ]
     )
-    accelerations = (
-        rates.anomaly_rate * arm
-        + spin * arm_rate
-        + jnp.stack(
-            [
-                roll_rate * along_rate + flow_rate * u_slope + flow * u_slope_rate,
-                strain_rate * xi * length_rate
-                + length_acceleration * stretch
-                + length_rate * strain_rate
-                - roll_rate * u_rate,
-                flow_rate * v_slope + flow * v_slope_rate,
-            ]
-        )
+    # Sums over the tether against the basis, H X, for all six in one product (H is
+    # symmetric; its first row is the moment vector h = sum w b); the subsatellite
+    # adds m_b b(1) (b(1) . X), b(1) = (1, 1, 0, 0).
+    basis_gram = constants["basis_gram"]
+    basis_products = jnp.concatenate([velocities, accelerations]) @ basis_gram
+    tip_velocities = velocities[:, 0] + velocities[:, 1]  # b(1) . X
+    tip_accelerations = accelerations[:, 0] + accelerations[:, 1]
+    # Momentum Pi = sum m W and its rate at qddot = 0 (node masses change at m L_dot / L).
+    momentum = (
+        tether_mass * basis_products[:3, 0] + system.subsatellite_mass * tip_velocities
+    ) / total_mass
+    momentum_rate = (
+        tether_mass * (relative_rate * basis_products[:3, 0] + basis_products[3:, 0])
+        + system.subsatellite_mass * tip_accelerations
+    ) / total_mass
+    # Two-body reduction (eq. P8): D = W - Pi / m (its 1-coefficient shifts), and the
+    # mass-weighted moments of D and of E = m_dot D + m (W_dot - Pi_dot / m) against
+    # each basis function, sum_k m_k b(xi_k) D_k: the duals that every row below reads.
+    tip = jnp.asarray(constants["basis"][-1])
+    moment_vector = basis_gram[0]
+    gram_relative = basis_products[:3] - momentum[:, None] * moment_vector
+    gram_rate = basis_products[3:] - momentum_rate[:, None] * moment_vector
+    tip_relative = tip_velocities - momentum
+    weighted = tether_mass * gram_relative + system.subsatellite_mass * tip_relative[:, None] * tip
+    drive = (
+        tether_mass * (relative_rate * gram_relative + gram_rate)
+        + system.subsatellite_mass * (tip_accelerations - momentum_rate)[:, None] * tip
     )
-    # All mass-weighted sums of this phase in one product: momentum Pi, the masses'
-    # part of its rate, and the first moment that places A (eq. P7).
-    first = jnp.concatenate([velocities, accelerations, positions]) @ jnp.stack(
-        [masses, mass_rates], 1
-    )
-    momentum = first[0:3, 0] / total_mass
-    momentum_rate = (first[0:3, 1] + first[3:6, 0]) / total_mass
-    attachment = -first[6:9, 0] / total_mass
-
-    # Two-body reduction (eq. P8): D_k = W_k - Pi / m; F = m D; and
-    # E = m_dot D + m (W_dot - Pi_dot / m), the drift's factor of J.
-    relative = velocities - momentum[:, None]
-    weighted = masses * relative
-    drive = mass_rates * relative + masses * (accelerations - momentum_rate[:, None])
 
     # -- gravity (eq. P9) at the nodes and at the attachment point A -------------------
     vertical = jnp.stack([sin_roll * cos_pitch, -cos_roll * cos_pitch, sin_pitch])  # y0
+    positions = jnp.stack([u, xi * stretched_length, v])  # relative to A
     points = jnp.concatenate([positions + attachment[:, None], attachment[:, None]], 1)
     point_masses = jnp.concatenate([masses, (system.shuttle_mass - tether_mass)[None]])
     z = (2.0 * (vertical @ points) + jnp.sum(points**2, axis=0) / radius) / radius
@@ -303,17 +378,18 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     # -- elastic energy (eq. P10) ---------------------------------------------------
     # External forces, given the points' positions and velocities relative to S found
     # above (forces.PointKinematics): the subsatellite is the last node, A the last point.
+    # The forces and the axial loads read node values: b(xi_k) . D for the coefficient
+    # vectors D = W - Pi / m (its 1-coefficient shifted), eq. (P12c).
+    relative = velocities.at[:, 0].add(-momentum)
     points_kinematics = None
     if model.forces:
         points_kinematics = PointKinematics(
             positions=points.T,
-            velocities=jnp.concatenate([relative, -momentum[:, None]], 1).T,
+            velocities=jnp.concatenate([relative @ constants["basis"].T, -momentum[:, None]], 1).T,
         )
     external = model.generalised_force(t, q, qdot, points_kinematics)
 
     slope_squared = (u_slope**2 + v_slope**2) / length**2
-    wi, wj, wk = weighted
-    di, dj = drive[0], drive[1]
 
     def elastic(node_strain):
         """Weighted tension EA w e / (1 + e) at the nodes for the stretch 1 + node_strain."""
@@ -332,6 +408,13 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
         # positions of the uniform strain, balance the elastic load; solved by the
         # fixed-point iteration of eq. (P23) with the straight tether's stiffness EA / L
         # (orthonormal shapes), which contracts by about the squared slope per pass.
+        # The node values of m D and of E_j = m_dot D_j + m (W_dot_j - Pi_dot_j / m).
+        node_relative = relative @ constants["basis"].T
+        wi, wj, wk = masses * node_relative
+        mass_rates = relative_rate * tether_mass * constants["weights"]
+        node_rate = (accelerations[1].at[0].add(-momentum_rate[1])) @ constants["basis"].T
+        dj = mass_rates * node_relative[1] + masses * node_rate
+        flow = (1.0 - xi) * relative_rate
         axial_load = (
             constants["axial_displacements"].T
             @ (roll_rate * wi + spin * cos_roll * wk - dj - pull[1])
@@ -346,25 +429,55 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
         if axial_only:
             return axial
 
-    # -- generalised forces on pitch, roll, strain (eq. P12), node by node -------------
+    # -- generalised forces on pitch, roll, strain (eq. P12) --------------------------
     # Each row: dT/dq - d/dt(dT/dqdot) - dU_g/dq - dU_e/dq, with dW/d(alpha) = 0,
     # dW/d(gamma) = spin (v cos, v sin, -s sin - u cos), dW/d(epsilon) = xi L (gamma_dot,
     # 0, spin cos) + (0, L_dot, 0); J's columns (a, (s, -u, 0), (0, xi L, 0)) and their
-    # rates (a_dot, (s_dot, -u_dot, 0), (0, xi L_dot, 0)).
-    xi_length = xi * length
-    rows = jnp.stack(
-        [
-            -jnp.sum(drive * arm + weighted * arm_rate, axis=0),
-            spin * (wi * v * cos_roll + wj * v * sin_roll - wk * (along * sin_roll + u * cos_roll))
-            - (di * along - dj * u)
-            - (wi * along_rate - wj * u_rate),
-            xi_length * (spin * cos_roll * wk + roll_rate * wi - dj - pull[1])
-            + (length_rate * (1.0 - xi)) * wj
-            - length * node_stretch * tension,
-        ]
+    # rates (a_dot, (s_dot, -u_dot, 0), (0, xi L_dot, 0)). Every kinetic sum
+    # sum_k m_k x_k D_k with x affine in the basis is x's coefficients against the duals
+    # (eq. P12c); gravity and the elastic energy are summed over the nodes.
+    shapes_part = slice(2, 2 + num_modes)
+    chi_part = slice(2 + num_modes, None)
+    weighted_shapes = weighted[:, shapes_part]  # sum m phi_n D, components (i, j, k)
+    drive_shapes = drive[:, shapes_part]
+    kinetic_sums = jnp.sum(
+        jnp.stack(
+            [
+                sin_roll * in_modes * drive_shapes[0]
+                - cos_roll * in_modes * drive_shapes[1]
+                + arm_out * drive_shapes[2]
+                + arm_rate_in[0] * weighted_shapes[0]
+                + arm_rate_in[1] * weighted_shapes[1]
+                + arm_rate_out * weighted_shapes[2],
+                spin
+                * (
+                    cos_roll * in_modes * weighted_shapes[0]
+                    + sin_roll * in_modes * weighted_shapes[1]
+                    - cos_roll * out_modes * weighted_shapes[2]
+                )
+                + out_modes * drive_shapes[1]
+                + out_rates * weighted_shapes[1],
+            ]
+        ),
+        axis=1,
     )
+    xi_length = xi * length
     force_rigid = (
-        jnp.sum(rows, axis=1)
+        jnp.stack(
+            [
+                -kinetic_sums[0]
+                - stretched_length * cos_roll * drive[2, 1]
+                - arm_rate_along * weighted[2, 1],
+                kinetic_sums[1]
+                - spin * stretched_length * sin_roll * weighted[2, 1]
+                - stretched_length * drive[0, 1]
+                - stretched_length_rate * weighted[0, 1],
+                length
+                * (spin * cos_roll * weighted[2, 1] + roll_rate * weighted[0, 1] - drive[1, 1])
+                + length_rate * (weighted[1, 0] - weighted[1, 1])
+                - jnp.sum(xi_length * pull[1] + length * node_stretch * tension),
+            ]
+        )
         + jnp.stack([-gravity_pitch, -gravity_roll, jnp.zeros_like(gravity_roll)])
         + external[:3]
     )
@@ -372,20 +485,8 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     # -- mass matrix, pitch/roll/strain block: sum_k m_k J_k^T J_k - P^T P / m --------
     # J's rigid columns a = (v sin, -v cos, s cos - u sin), (s, -u, 0), (0, xi L, 0)
     # are affine in u, v and xi, s = xi L (1 + epsilon), so each entry is a sum of the
-    # moments below (eq. P12b): of the mode shapes as in (P12a), with the same
+    # moments above (eq. P12b): of the mode shapes as in (P12a), with the same
     # quadrature, and of xi, with the subsatellite at xi = 1.
-    stretched_length = length * stretch  # s / xi
-    mass_xi = tether_mass * constants["node_moment"] + system.subsatellite_mass
-    mass_xi_squared = tether_mass * constants["node_second_moment"] + system.subsatellite_mass
-    if num_modes:
-        first_moment = constants["first_moment"]
-        mass_u, mass_v = tether_mass * (constants["moment"] @ jnp.stack([out_modes, in_modes], 1))
-        mass_xi_u, mass_xi_v = tether_mass * (first_moment @ jnp.stack([out_modes, in_modes], 1))
-        mass_uu = tether_mass * (out_modes @ gram_out)
-        mass_vv = tether_mass * (in_modes @ gram_in)
-        mass_uv = tether_mass * (out_modes @ gram_in)
-    else:
-        mass_u = mass_v = mass_xi_u = mass_xi_v = mass_uu = mass_vv = mass_uv = 0.0
     entry_00 = (
         mass_vv
         + (stretched_length * cos_roll) ** 2 * mass_xi_squared
@@ -397,13 +498,12 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     entry_11 = stretched_length**2 * mass_xi_squared + mass_uu
     entry_12 = -length * mass_xi_u
     entry_22 = length**2 * mass_xi_squared
-    nothing = jnp.zeros_like(mass_xi)
     arm_along = stretched_length * cos_roll * mass_xi - sin_roll * mass_u  # sum m (s cos - u sin)
     column_sums = jnp.stack(  # P, (component, column)
         [
-            jnp.stack([sin_roll * mass_v, stretched_length * mass_xi, nothing]),
+            jnp.stack([sin_roll * mass_v, stretched_length * mass_xi, zero]),
             jnp.stack([-cos_roll * mass_v, -mass_u, length * mass_xi]),
-            jnp.stack([arm_along, nothing, nothing]),
+            jnp.stack([arm_along, zero, zero]),
         ]
     )
     mass_rigid = (
@@ -420,21 +520,34 @@ def _evaluate(model, t, q, qdot, axial_only: bool):
     if not num_modes:
         return _solve_spd3(mass_rigid, force_rigid)
 
-    # -- modal rows: one projection onto phi_n and phi_n' ---------------------------
+    # -- modal rows ---------------------------------------------------------------
     # Out-of-plane A_n: dT/dA = sum m D.(phi (0, -gamma_dot, -spin sin) + flow phi' e_i);
-    # in-plane B_n: dT/dB = sum m D.(phi spin (sin, -cos, 0) + flow phi' e_k).
-    on_shapes = jnp.stack(
+    # in-plane B_n: dT/dB = sum m D.(phi spin (sin, -cos, 0) + flow phi' e_k), with
+    # flow phi' = (L_dot / L) (1 - xi) phi': the duals' phi and chi parts (eq. P12c).
+    # Gravity and the elastic energy in one projection onto phi_n and phi_n'.
+    elastic_slope = tension / length
+    on_nodes = jnp.stack(
         [
-            -roll_rate * wj - spin * sin_roll * wk - drive[0] - pull[0],
-            spin * (sin_roll * wi - cos_roll * wj) - drive[2] - pull[2],
+            jnp.concatenate([pull[0], elastic_slope * u_slope]),
+            jnp.concatenate([pull[2], elastic_slope * v_slope]),
         ],
         1,
     )
-    elastic_slope = tension / length
-    on_slopes = jnp.stack(
-        [flow * wi - elastic_slope * u_slope, flow * wk - elastic_slope * v_slope], 1
-    )
-    on_modes = constants["modal"].T @ jnp.concatenate([on_shapes, on_slopes], 0)  # (modes, 2)
+    on_modes = (
+        jnp.stack(
+            [
+                -roll_rate * weighted_shapes[1]
+                - spin * sin_roll * weighted_shapes[2]
+                - drive_shapes[0]
+                + relative_rate * weighted[0, chi_part],
+                spin * (sin_roll * weighted_shapes[0] - cos_roll * weighted_shapes[1])
+                - drive_shapes[2]
+                + relative_rate * weighted[2, chi_part],
+            ],
+            1,
+        )
+        - constants["modal"].T @ on_nodes
+    )  # (modes, 2)
     # The coupling blocks M_{A, rigid}, M_{B, rigid} = sum m phi (J - P / m) (the
     # two-body term folded in) from the mode shapes' moments, eq. (P12a): J's i
     # components are (v sin, s, 0) and its k components (s cos - u sin, 0, 0), with
