@@ -1,9 +1,11 @@
 """The modal model's equations of motion (eq. P12) in closed form.
 
-`ModalModel.accelerations` obtains (P12) by nested automatic differentiation of the
+`ModalModel.reference_accelerations` obtains (P12) by nested automatic differentiation of the
 Lagrangian (P11); it is the reference. This module evaluates the same equations with the
 derivatives written out by hand, which removes the nested `jacfwd` of a gradient (the
-mass matrix) and lets the sums along the tether share one pass over the nodes.
+mass matrix) and lets the sums along the tether be taken once: the kinetic ones as
+moments of the mode shapes (eqs. P12a-P12c), gravity's and the elastic energy's in one
+pass over the nodes.
 
 **The structure that is used** (docs/physics.md, eqs. P4-P9). Every point of the system
 (the tether's Gauss-Legendre nodes, the subsatellite as a node at $\\xi = 1$ where the
