@@ -118,8 +118,9 @@ def render(data) -> list[str]:
             "The right-hand side at N = 4 is a few microseconds of kernel launches; a "
             "3 us evaluation would need fewer than about "
             f"{int(3.0 / floor['us_per_kernel'])} kernels in all, where the equations' "
-            "chain of sums over the tether (momentum, first moment, gravity, mass matrix, "
-            "modal projections, the Schur complement) already orders a few dozen.",
+            "chain of dependent steps (the interpolation to the nodes, the kinetic moments, "
+            "gravity and the elastic energy at the nodes, the projections onto the modes, the "
+            "Schur complement) already orders a few dozen.",
         ]
     lines.append("")
     return lines
