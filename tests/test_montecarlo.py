@@ -977,6 +977,39 @@ def test_success_counts_every_run_and_each_bound():
     assert (table["wilson95_low"], table["wilson95_high"]) == wilson_interval(1, 5)
 
 
+def test_impossible_runs_are_counted_by_flag_and_the_warning_names_only_those():
+    from jaxtether.montecarlo.command import impossible_runs_warning
+    from jaxtether.montecarlo.statistics import outcome_counts
+
+    # Four runs built by hand: run 0 is physical; run 1 pushes (compression); run 2
+    # pushes and tumbles; run 3 failed in the solver (no flags, NaN quantities).
+    summary = pd.DataFrame(
+        {
+            "succeeded": [True, True, True, False],
+            "result": ["successful", "successful", "successful", "max_steps_reached"],
+            "slack": [False, True, True, False],
+            "physical": [True, False, False, True],
+            "ground_impact": [False, False, False, False],
+            "compression": [False, True, True, False],
+            "excess_strain": [False, False, False, False],
+            "tumbling": [False, False, True, False],
+        }
+    )
+    outcomes = outcome_counts(summary)
+    assert outcomes["not_physical"] == 2 and outcomes["in_statistics"] == 1
+    assert outcomes["not_physical_by_flag"] == {
+        "ground_impact": 0,
+        "compression": 2,
+        "excess_strain": 0,
+        "tumbling": 1,
+    }
+    warning = impossible_runs_warning(outcomes)
+    assert warning.startswith("WARNING: 2 of 4 runs are physically impossible (compression: 2")
+    assert "tumbling: 1" in warning
+    # The flags no run raised are not named, so the line cannot be read as all of them.
+    assert "ground_impact" not in warning and "excess_strain" not in warning
+
+
 @pytest.mark.parametrize(
     "success, message",
     [

@@ -120,14 +120,23 @@ def run(arguments) -> int:
             file=sys.stderr,
         )
     if outcomes["not_physical"]:
-        print(
-            f"WARNING: {outcomes['not_physical']} of {outcomes['runs']} runs are physically "
-            "impossible (summary.parquet column physical = false, with the flags "
-            "ground_impact, compression, excess_strain, tumbling); they are left out of the "
-            "statistics and plots.",
-            file=sys.stderr,
-        )
+        print(impossible_runs_warning(outcomes), file=sys.stderr)
     return 0
+
+
+def impossible_runs_warning(outcomes: dict) -> str:
+    """The warning for a study with physically impossible runs, naming the flags raised.
+
+    `outcomes` is `statistics.outcome_counts`' dict; only the flags some run raised are
+    named, each with its count of runs (a run can raise several).
+    """
+    raised = {name: count for name, count in outcomes["not_physical_by_flag"].items() if count}
+    flags = ", ".join(f"{name}: {count}" for name, count in raised.items())
+    return (
+        f"WARNING: {outcomes['not_physical']} of {outcomes['runs']} runs are physically "
+        f"impossible ({flags}; summary.parquet columns physical = false and {', '.join(raised)} "
+        "= true); they are left out of the statistics and plots."
+    )
 
 
 def main(argv=None) -> int:

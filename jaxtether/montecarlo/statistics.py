@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..physical import FLAG_NAMES
+
 PERCENTILES = (1, 5, 25, 50, 75, 95, 99)
 """Percentiles (%) reported for every summary column."""
 
@@ -113,14 +115,24 @@ def usable(summary: pd.DataFrame) -> pd.Series:
 
 
 def outcome_counts(summary: pd.DataFrame) -> dict:
-    """Runs, successes, physically impossible runs, failures by solver result, slack runs."""
+    """Runs, successes, physically impossible runs, failures by solver result, slack runs.
+
+    `not_physical_by_flag` counts, for each flag of `jaxtether.physical.FLAG_NAMES` that
+    the summary holds, the runs that raised it (a run can raise several).
+    """
     not_physical = 0
     if "physical" in summary:
         not_physical = int((~summary["physical"].fillna(True).astype(bool)).sum())
+    by_flag = {
+        name: int(summary[name].fillna(False).astype(bool).sum())
+        for name in FLAG_NAMES
+        if name in summary
+    }
     return {
         "runs": int(len(summary)),
         "succeeded": int(summary["succeeded"].sum()),
         "not_physical": not_physical,
+        "not_physical_by_flag": by_flag,
         "in_statistics": int(usable(summary).sum()),
         "results": {k: int(v) for k, v in summary["result"].value_counts().items()},
         "slack": int(summary["slack"].sum()),
