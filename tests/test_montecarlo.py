@@ -1008,6 +1008,11 @@ def test_impossible_runs_are_counted_by_flag_and_the_warning_names_only_those():
     assert "tumbling: 1" in warning
     # The flags no run raised are not named, so the line cannot be read as all of them.
     assert "ground_impact" not in warning and "excess_strain" not in warning
+    # A study stored without the flag columns still gets a warning that reads.
+    old = outcome_counts(summary.drop(columns=["compression", "tumbling"]))
+    assert impossible_runs_warning(old).startswith(
+        "WARNING: 2 of 4 runs are physically impossible (summary.parquet column physical"
+    )
 
 
 @pytest.mark.parametrize(

@@ -131,11 +131,13 @@ def impossible_runs_warning(outcomes: dict) -> str:
     named, each with its count of runs (a run can raise several).
     """
     raised = {name: count for name, count in outcomes["not_physical_by_flag"].items() if count}
-    flags = ", ".join(f"{name}: {count}" for name, count in raised.items())
+    columns = "summary.parquet column physical = false"
+    if raised:  # a study stored without the flag columns has only `physical`
+        flags = ", ".join(f"{name}: {count}" for name, count in raised.items())
+        columns = f"{flags}; {columns} and {', '.join(raised)} = true"
     return (
         f"WARNING: {outcomes['not_physical']} of {outcomes['runs']} runs are physically "
-        f"impossible ({flags}; summary.parquet columns physical = false and {', '.join(raised)} "
-        "= true); they are left out of the statistics and plots."
+        f"impossible ({columns}); they are left out of the statistics and plots."
     )
 
 
