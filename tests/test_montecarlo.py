@@ -192,6 +192,42 @@ def test_unknown_parameter_is_rejected_naming_it():
         MonteCarloConfig(mission=fixed, uncertainties={"rate_bias": Normal(0.0, 0.01)})
 
 
+@pytest.mark.parametrize(
+    "name, distribution, message",
+    [
+        # A mass's uniform reaching below 0 kg: the mission file refuses such a mass.
+        (
+            "subsatellite_mass_kg",
+            Uniform(-10.0, 170.0),
+            "'subsatellite_mass_kg'.*from -10 to 170.*system.subsatellite_mass_kg must be > 0",
+        ),
+        # Normal(150, 30): 150 - 6 * 30 = -30 kg lies inside its 6-sigma range.
+        ("subsatellite_mass_kg", Normal(150.0, 30.0), "from -30 to 330"),
+        ("axial_stiffness_N", Normal(5e4, 1e4), "system.axial_stiffness_N must be > 0"),
+        ("rate_bias", Uniform(-1.5, 0.5), "'rate_bias'.*must be > -1"),
+    ],
+)
+def test_a_distribution_that_draws_impossible_values_is_rejected(name, distribution, message):
+    with pytest.raises(ValueError, match=message):
+        MonteCarloConfig(uncertainties={name: distribution})
+
+
+def test_distributions_inside_the_allowed_range_are_accepted():
+    # The ends of each draw range, against the 6-sigma rule: 150 - 6 * 20 = 30 kg > 0,
+    # the truncation at 130 kg holds whatever the spread, a lognormal is positive.
+    for name, distribution in (
+        ("subsatellite_mass_kg", Normal(150.0, 20.0)),
+        ("subsatellite_mass_kg", Truncated(Normal(150.0, 100.0), 130.0, 170.0)),
+        ("axial_stiffness_N", LogNormal(5e4, 2.0)),
+        ("rate_bias", Normal(0.0, 0.1)),
+    ):
+        MonteCarloConfig(uncertainties={name: distribution})
+    assert Normal(150.0, 20.0).draw_range() == (30.0, 270.0)
+    assert Truncated(Normal(150.0, 100.0), 130.0, 170.0).draw_range() == (130.0, 170.0)
+    low, high = LogNormal(5e4, 2.0).draw_range()
+    np.testing.assert_allclose([low, high], [5e4 * math.exp(-12.0), 5e4 * math.exp(12.0)])
+
+
 def test_old_case_key_fails_naming_the_mission_key():
     # The earlier [study] case = "fig2a" fails with a message that names mission = ...
     with pytest.raises(ValueError, match='study.case .*mission = "fig2a"'):

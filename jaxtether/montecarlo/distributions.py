@@ -13,6 +13,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, PRNGKeyArray
 
+TAIL_SIGMAS = 6.0
+"""Standard deviations from the centre to the ends of an unbounded `draw_range`: the
+normal tail beyond 6 sigma holds 1e-9, so a study of a million runs draws outside with
+probability 1e-3."""
+
 
 def _number(label: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -33,6 +38,12 @@ class AbstractDistribution(eqx.Module):
     @abc.abstractmethod
     def describe(self) -> str:
         """A short human-readable form, e.g. `normal(mean=0, std=0.01)`."""
+
+    @abc.abstractmethod
+    def draw_range(self) -> tuple[float, float]:
+        """The interval the draws fall in: the support where it is bounded, else the
+        mean (or median) +- `TAIL_SIGMAS` standard deviations, outside which a draw
+        falls with probability 2e-9 (1e-9 per tail)."""
 
 
 class Normal(AbstractDistribution):
@@ -56,6 +67,10 @@ class Normal(AbstractDistribution):
 
     def describe(self):
         return f"normal(mean={self.mean:g}, std={self.std:g})"
+
+    def draw_range(self):
+        spread = TAIL_SIGMAS * float(self.std)
+        return float(self.mean) - spread, float(self.mean) + spread
 
 
 class Uniform(AbstractDistribution):
@@ -82,6 +97,9 @@ class Uniform(AbstractDistribution):
 
     def describe(self):
         return f"uniform(low={self.low:g}, high={self.high:g})"
+
+    def draw_range(self):
+        return float(self.low), float(self.high)
 
 
 class LogNormal(AbstractDistribution):
@@ -112,6 +130,10 @@ class LogNormal(AbstractDistribution):
 
     def describe(self):
         return f"lognormal(median={self.median:g}, sigma={self.sigma:g})"
+
+    def draw_range(self):
+        factor = math.exp(TAIL_SIGMAS * float(self.sigma))
+        return float(self.median) / factor, float(self.median) * factor
 
 
 class Truncated(AbstractDistribution):
@@ -177,6 +199,13 @@ class Truncated(AbstractDistribution):
 
     def describe(self):
         return f"{self.distribution.describe()} truncated to [{self.low:g}, {self.high:g}]"
+
+    def draw_range(self):
+        low, high = self.distribution.draw_range()
+        low, high = max(low, float(self.low)), min(high, float(self.high))
+        if low > high:  # [low, high] lies beyond the base's range: every draw is in it
+            return float(self.low), float(self.high)
+        return low, high
 
 
 _FIELDS = {

@@ -21,6 +21,7 @@ from jaxtyping import Array, Float, Int
 
 from ..control import ClosedLoopModel
 from ..io.columns import in_plane_column, out_of_plane_column
+from ..io.mission import SCHEMA
 from ..models.modal import LinearisedModel, ModalModel
 from ..state import TetherState
 from .distributions import AbstractDistribution
@@ -46,6 +47,18 @@ _DRAG_PARAMETERS = {
     ),
     "density_scale": ("-", "factor on the atmosphere's density (atmosphere.density_scale)"),
 }
+# The mission-file keys whose range (jaxtether.io.mission.SCHEMA) a draw must respect,
+# and rate_bias's own: the biased rate c (1 + rate_bias) keeps the sign of c.
+_RANGE_KEYS = {
+    "axial_stiffness_N": "system",
+    "shuttle_mass_kg": "system",
+    "subsatellite_mass_kg": "system",
+    "line_density_kg_per_m": "system",
+    "tether_drag_coefficient": "atmosphere",
+    "subsatellite_drag_coefficient": "atmosphere",
+    "density_scale": "atmosphere",
+}
+_RATE_BIAS_RANGE = (lambda bias: bias > -1.0, "> -1")
 # Input names of the earlier format (SI units, no unit in the name) -> today's name.
 _RENAMED = {
     "pitch": "pitch_deg (now in degrees)",
@@ -124,6 +137,32 @@ def check_uncertainties(
                 f"uncertain parameter {name!r}: {distribution!r} is not a distribution; "
                 "give a Normal, Uniform, LogNormal or Truncated."
             )
+        _check_range(name, distribution)
+
+
+def _check_range(name: str, distribution: AbstractDistribution) -> None:
+    """Raise `ValueError` if `distribution` can draw a value the input may not take.
+
+    A drawn value that the mission file would refuse (a negative mass, say) is a run
+    that describes nothing, and may run to `max_steps`; so the distribution's
+    `draw_range` must lie inside the key's allowed range (the range's ends are checked:
+    every allowed range here is an interval).
+    """
+    if name in _RANGE_KEYS:
+        key = SCHEMA[_RANGE_KEYS[name]][name]
+        check, allowed, where = key.check, key.allowed, f"{_RANGE_KEYS[name]}.{name}"
+    elif name == "rate_bias":
+        (check, allowed), where = _RATE_BIAS_RANGE, name
+    else:
+        return
+    low, high = distribution.draw_range()
+    if check is not None and not (check(low) and check(high)):
+        raise ValueError(
+            f"uncertain parameter {name!r}: {distribution.describe()} draws values from "
+            f"{low:g} to {high:g}, but {where} must be {allowed}; bound the distribution "
+            "inside that range (a uniform's low and high, a normal's low = ..., or a "
+            "lognormal for a positive input)."
+        )
 
 
 def seed_name(name: str) -> str:
